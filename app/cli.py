@@ -1,0 +1,131 @@
+"""Command line: ``swarmlab presets`` and ``swarmlab run``.
+
+Errors in what the user typed (unknown preset, unknown parameter, bad value)
+print one line naming it and exit with code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from app.presets import MAX_STEPS, PresetError, build_simulation, list_presets, load_preset
+
+EXIT_USAGE = 2
+
+
+class CliError(Exception):
+    pass
+
+
+def _parse_value(text: str) -> Any:
+    """``--set`` values: JSON where it parses (numbers, true/false, lists), else the string."""
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        return text
+
+
+def _parse_sets(items: Sequence[str]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for item in items:
+        name, eq, value = item.partition("=")
+        if not eq or not name:
+            raise CliError(f"--set expects name=value, got {item!r}")
+        out[name.strip()] = _parse_value(value.strip())
+    return out
+
+
+def cmd_presets(args: argparse.Namespace) -> int:
+    presets = list_presets()
+    if args.json:
+        print(json.dumps([
+            {"id": p.id, "version": p.version, "behaviour": p.behaviour,
+             "description": p.description, "reference": p.reference}
+            for p in presets
+        ], indent=2))
+    else:
+        width = max(len(p.id) for p in presets)
+        for p in presets:
+            print(f"{p.id:<{width}}  {p.description}")
+    return 0
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    preset = load_preset(args.preset)
+    steps = preset.steps if args.steps is None else args.steps
+    if not 1 <= steps <= MAX_STEPS:
+        raise CliError(f"--steps must be between 1 and {MAX_STEPS}")
+    if args.seed is not None and not 0 <= args.seed < 2**63:
+        raise CliError("--seed must be between 0 and 2**63 - 1")
+    sim = build_simulation(preset, seed=args.seed, robots=args.robots, overrides=_parse_sets(args.set))
+    t0 = time.perf_counter()
+    if args.json or args.quiet:
+        final = sim.run(steps)
+    else:
+        from tqdm import tqdm
+
+        with tqdm(total=steps, unit="step", file=sys.stderr, mininterval=0.5) as bar:
+            final = sim.run(steps, progress=bar)
+    wall = time.perf_counter() - t0
+    if args.out:
+        sim.recorder.write(args.out, sim.metadata())
+    sps = steps / wall if wall > 0 else math.inf
+    if args.json:
+        print(json.dumps({
+            "preset": preset.id, "seed": sim.seed, "steps": steps, "robots": sim.swarm.n,
+            "metrics": final, "wall_time_s": wall, "steps_per_second": sps,
+            "real_time_factor": sps * sim.dt, "out": args.out,
+        }))
+    else:
+        print(f"{preset.id}  seed {sim.seed}  {steps} steps  {sim.swarm.n} robots  "
+              f"{wall:.1f} s wall  {sps:.0f} steps/s  {sps * sim.dt:.0f}x real time")
+        width = max(len(k) for k in final)
+        for k, v in final.items():
+            print(f"  {k:<{width}}  {v:.6g}")
+        if args.out:
+            print(f"metrics written to {args.out} (and {Path(args.out).with_suffix('.meta.json')})")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="swarmlab", description="Swarm Lab: swarm robotics experiments")
+    sub = p.add_subparsers(dest="command", required=True)
+    pr = sub.add_parser("presets", help="list the preset experiments")
+    pr.add_argument("--json", action="store_true", help="id, version, behaviour, description, reference")
+    pr.set_defaults(func=cmd_presets)
+    rn = sub.add_parser("run", help="run a preset headless and print its final metrics")
+    rn.add_argument("preset")
+    rn.add_argument("--seed", type=int, help="random seed (default: the preset's)")
+    rn.add_argument("--steps", type=int, help="steps to run (default: the preset's)")
+    rn.add_argument("--robots", type=int, help="robot count (default: the preset's)")
+    rn.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="override a behaviour parameter")
+    rn.add_argument("--out", help="write the metric time series as CSV (and a .meta.json beside it)")
+    rn.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    rn.add_argument("--quiet", action="store_true", help="no progress bar")
+    rn.set_defaults(func=cmd_run)
+    return p
+
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except (PresetError, CliError) as e:
+        print(f"swarmlab: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    except ValueError as e:  # e.g. a crowded arena that cannot hold the robots
+        print(f"swarmlab: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+if __name__ == "__main__":
+    sys.exit(main())

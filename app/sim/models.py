@@ -1,0 +1,138 @@
+"""Robot models as data: bodies, wheels, motors and sensor layouts.
+
+Every length is in metres, every speed in m/s, every angle in radians with
+0 straight ahead and positive to the left (counter-clockwise).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+def _ring(n: int, offset: float = 0.0) -> tuple[float, ...]:
+    """``n`` sensor directions spread evenly around the body."""
+    return tuple(offset + 2.0 * math.pi * k / n for k in range(n))
+
+
+@dataclass(frozen=True)
+class RobotModel:
+    """A differential-drive robot: geometry, motor limits and sensors."""
+
+    name: str
+    radius: float  # body radius (m)
+    wheel_base: float  # distance between the wheels (m)
+    max_speed: float  # top wheel speed (m/s)
+    mass: float  # kg
+    motor_force: float  # N: the force limit of the drive (pushes, gets blocked)
+    ir_angles: tuple[float, ...]  # IR proximity sensor directions (rad)
+    ir_range: float  # IR detection range beyond the body surface (m)
+    ir_exponent: float  # reading = (1 - gap / ir_range) ** ir_exponent: IR is steep near the body
+    ir_aperture: float  # full opening angle of one IR sector (rad)
+    ir_noise: float = 0.05  # white noise, fraction of the signal range
+    mic_angles: tuple[float, ...] = field(default=_ring(4, math.pi / 4))
+    sound_range: float = 1.0  # sound is heard up to this centre distance (m)
+    description: str = ""
+
+    @property
+    def max_turn_rate(self) -> float:
+        """Turn rate (rad/s) with the wheels at opposite full speeds."""
+        return 2.0 * self.max_speed / self.wheel_base
+
+    @property
+    def motor_torque(self) -> float:
+        """Torque limit (N m): the drive force acting at half the wheel base."""
+        return self.motor_force * self.wheel_base / 2.0
+
+    @property
+    def ir_directions(self) -> np.ndarray:
+        """Unit vectors (S, 2) of the IR sensors in the robot frame."""
+        a = np.asarray(self.ir_angles)
+        return np.stack([np.cos(a), np.sin(a)], axis=1)
+
+    @property
+    def mic_directions(self) -> np.ndarray:
+        """Unit vectors (4, 2) of the directional microphones in the robot frame."""
+        a = np.asarray(self.mic_angles)
+        return np.stack([np.cos(a), np.sin(a)], axis=1)
+
+
+_EPUCK_IR = tuple(
+    math.radians(a) for a in (-17.0, -46.0, -90.0, -151.5, 151.5, 90.0, 46.0, 17.0)
+)
+
+MODELS: dict[str, RobotModel] = {
+    # 002 (aggregation thesis) s-bot fast model: radius 2.9 cm, 0.3 cm per 0.1 s
+    # step, 15 IR sensors reading up to 13 cm, 4 microphones hearing to 100 cm.
+    "sbot": RobotModel(
+        name="sbot",
+        radius=0.029,
+        wheel_base=0.048,
+        max_speed=0.03,
+        mass=0.2,
+        motor_force=1.0,
+        ir_angles=_ring(15),
+        # 13 cm is the largest centre distance at which IR still sees a
+        # robot (002 Sec. 5.4 uses it as the high ECS threshold): 7.2 cm
+        # beyond the surface. IR falls steeply: with exponent 4 a robot at
+        # 9 cm reads 10% of the range (the avoid threshold, Sec. 4), so an
+        # approaching robot reaches the 10 cm at which robots are "reliably
+        # detected" (Sec. 5.1) before avoidance turns it away.
+        ir_range=0.072,
+        ir_exponent=4.0,
+        ir_aperture=2.0 * math.pi / 15,
+        description="s-bot fast model of the aggregation study (002): r 2.9 cm, 3 cm/s",
+    ),
+    # 003 (flocking thesis) e-puck: 7 cm diameter, 13 cm/s, 8 IR sensors
+    # at the Webots angles, axle 52 mm.
+    "epuck": RobotModel(
+        name="epuck",
+        radius=0.035,
+        wheel_base=0.052,
+        max_speed=0.13,
+        mass=0.2,
+        motor_force=1.0,
+        ir_angles=_EPUCK_IR,
+        ir_range=0.07,
+        ir_exponent=2.0,
+        ir_aperture=math.radians(30.0),
+        description="e-puck of the flocking study (003): 7 cm diameter, 13 cm/s",
+    ),
+    # Jasmine micro-robot (001, trophallaxis experiments): 3 x 3 cm body.
+    "jasmine": RobotModel(
+        name="jasmine",
+        radius=0.015,
+        wheel_base=0.024,
+        max_speed=0.10,
+        mass=0.05,
+        motor_force=0.25,
+        ir_angles=_ring(6),
+        ir_range=0.06,
+        ir_exponent=2.0,
+        ir_aperture=math.radians(60.0),
+        description="Jasmine-like micro-robot: 3 cm body, 10 cm/s, 6 IR sectors",
+    ),
+    # Kilobot-like: 3.3 cm diameter, about 1 cm/s.
+    "kilobot": RobotModel(
+        name="kilobot",
+        radius=0.0165,
+        wheel_base=0.025,
+        max_speed=0.01,
+        mass=0.016,
+        motor_force=0.08,
+        ir_angles=_ring(8),
+        ir_range=0.07,
+        ir_exponent=2.0,
+        ir_aperture=math.radians(45.0),
+        description="Kilobot-like: 3.3 cm diameter, 1 cm/s, 8 proximity sectors",
+    ),
+}
+
+
+def get_model(name: str) -> RobotModel:
+    try:
+        return MODELS[name]
+    except KeyError:
+        raise ValueError(f"unknown robot model {name!r}; known: {', '.join(MODELS)}") from None

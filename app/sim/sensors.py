@@ -1,0 +1,197 @@
+"""Sensors, computed once per step for all robots, vectorised.
+
+Local interaction goes through sparse pair arrays from one cKDTree query;
+reductions over pairs use ``np.bincount`` / ``np.maximum.at``, never a loop
+over robots. Angles in a robot's frame are measured from its heading,
+counter-clockwise positive.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from app.sim.geometry import StaticGeometry, ray_cast, segments_cross, zone_contains
+from app.sim.models import RobotModel
+from app.sim.spec import Zone
+
+
+def wrap(a: np.ndarray) -> np.ndarray:
+    """Angles wrapped to [-pi, pi)."""
+    return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+@dataclass(frozen=True)
+class Pairs:
+    """Directed pairs: robot ``i`` perceives robot ``j`` at distance ``d``
+    and bearing ``bearing`` (world frame). Each unordered pair appears twice."""
+
+    i: np.ndarray
+    j: np.ndarray
+    d: np.ndarray
+    bearing: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return len(self.i)
+
+    def per_robot(self, n: int) -> np.ndarray:
+        """Number of robots each robot perceives."""
+        return np.bincount(self.i, minlength=n)
+
+
+def _directed(rows: np.ndarray, pos: np.ndarray, pairs: np.ndarray) -> Pairs:
+    a, b = rows[pairs[:, 0]], rows[pairs[:, 1]]
+    i = np.concatenate([a, b])
+    j = np.concatenate([b, a])
+    delta = pos[j] - pos[i]
+    d = np.hypot(delta[:, 0], delta[:, 1])
+    return Pairs(i=i, j=j, d=d, bearing=np.arctan2(delta[:, 1], delta[:, 0]))
+
+
+def close_pairs(pos: np.ndarray, mask: np.ndarray, radius: float) -> np.ndarray:
+    """Unordered pairs (P, 2) of row indices among ``mask`` within ``radius``."""
+    rows = np.flatnonzero(mask)
+    if len(rows) < 2 or radius <= 0:
+        return np.zeros((0, 2), dtype=np.intp)
+    tree = cKDTree(pos[rows])
+    pairs = tree.query_pairs(radius, output_type="ndarray")
+    return rows[pairs] if len(pairs) else np.zeros((0, 2), dtype=np.intp)
+
+
+def neighbour_pairs(pos: np.ndarray, mask: np.ndarray, radius: float,
+                    occluders: np.ndarray | None = None) -> Pairs:
+    """Robots within ``radius`` of each other with a clear line of sight
+    (walls, obstacles and barriers in ``occluders`` block it)."""
+    pairs = close_pairs(pos, mask, radius)
+    if occluders is not None and len(occluders) and len(pairs):
+        blocked = segments_cross(pos[pairs[:, 0]], pos[pairs[:, 1]], occluders)
+        pairs = pairs[~blocked]
+    return _directed(np.arange(len(pos)), pos, pairs)
+
+
+def response(gap: np.ndarray, model: RobotModel) -> np.ndarray:
+    """IR reading of a surface ``gap`` metres beyond the body (0 when out of range)."""
+    x = np.clip(1.0 - np.asarray(gap) / model.ir_range, 0.0, 1.0)
+    return np.power(x, model.ir_exponent)
+
+
+def _circle_readings(ii: np.ndarray, delta: np.ndarray, target_r: np.ndarray, cos_h: np.ndarray,
+                     sin_h: np.ndarray, model: RobotModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Readings of round bodies at ``delta`` (world frame) from robots ``ii``.
+
+    A sensor sees a body within its half-opening plus the body's angular
+    radius; off its axis the reading falls with a cosine lobe to 0 at that
+    edge. Returns (pair index into ``ii``, sensor index, value) for every
+    non-zero reading.
+    """
+    d = np.maximum(np.hypot(delta[:, 0], delta[:, 1]), 1e-9)
+    c, s = cos_h[ii], sin_h[ii]
+    ux = (delta[:, 0] * c + delta[:, 1] * s) / d  # unit vector to the body, robot frame
+    uy = (delta[:, 1] * c - delta[:, 0] * s) / d
+    dirs = model.ir_directions
+    cos_off = ux[:, None] * dirs[None, :, 0] + uy[:, None] * dirs[None, :, 1]
+    edge = np.minimum(model.ir_aperture / 2.0 + np.arcsin(np.minimum(1.0, target_r / d)), np.pi)
+    cos_edge = np.cos(edge)[:, None]
+    lobe = (cos_off - cos_edge) / (1.0 - cos_edge)
+    pi, pk = np.nonzero(lobe > 0)
+    gap = d - model.radius - target_r
+    return pi, pk, response(gap, model)[pi] * lobe[pi, pk]
+
+
+def ir_proximity(pos: np.ndarray, heading: np.ndarray, sensing: np.ndarray, model: RobotModel,
+                 geometry: StaticGeometry, rng: np.random.Generator,
+                 extra_circles: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """IR proximity sectors, each in [0, 1]: 1 touching, falling as
+    (1 - gap / ir_range) ** ir_exponent to 0 at ``ir_range`` beyond the body
+    surface; the maximum over what the sector sees, plus white noise of
+    ``ir_noise`` of the range, clipped. A round body seen off a sensor's axis
+    reads less (see ``_circle_readings``); walls and obstacles are found by one ray per sensor.
+
+    Returns (all, robots): readings (N, S) of everything, and of robots only
+    (alive robots' modulated IR, the "robot close" feature extractor of 002
+    Sec. 3; demodulation rejects the white noise, so this channel has none).
+    Robots that do not sense (powered down) read zeros.
+    """
+    n, s = len(pos), len(model.ir_angles)
+    r = model.radius
+    total = np.zeros((n, s))
+    robots = np.zeros((n, s))
+    if n == 0:
+        return total, robots
+    cos_h, sin_h = np.cos(heading), np.sin(heading)
+
+    # Robots (alive or not: a powered-down robot is still a body).
+    pairs = close_pairs(pos, np.ones(n, bool), 2 * r + model.ir_range)
+    if len(pairs):
+        ii = np.concatenate([pairs[:, 0], pairs[:, 1]])
+        jj = np.concatenate([pairs[:, 1], pairs[:, 0]])
+        k, sensor, value = _circle_readings(ii, pos[jj] - pos[ii], np.full(len(ii), r), cos_h, sin_h, model)
+        np.maximum.at(total, (ii[k], sensor), value)
+        emitting = sensing[jj[k]]
+        np.maximum.at(robots, (ii[k][emitting], sensor[emitting]), value[emitting])
+
+    # Other circles (movable pucks), seen like robots but never as robots.
+    if extra_circles is not None and len(extra_circles[0]):
+        cpos, crad = extra_circles
+        near = cKDTree(cpos).query_ball_point(pos, r + model.ir_range + float(crad.max()), return_sorted=False)
+        ii = np.repeat(np.arange(n), [len(x) for x in near])
+        if len(ii):
+            jj = np.concatenate([np.asarray(x, dtype=np.intp) for x in near])
+            k, sensor, value = _circle_readings(ii, cpos[jj] - pos[ii], crad[jj], cos_h, sin_h, model)
+            np.maximum.at(total, (ii[k], sensor), value)
+
+    # Static surfaces: one ray per sensor, only for robots near a surface.
+    segs = geometry.sensed
+    if len(segs):
+        near = np.flatnonzero(geometry.near_surface(pos, r + model.ir_range))
+        if len(near):
+            a = (heading[near, None] + np.asarray(model.ir_angles)[None, :]).ravel()
+            dirs = np.stack([np.cos(a), np.sin(a)], axis=1)
+            origins = np.repeat(pos[near], s, axis=0)
+            t = ray_cast(origins, dirs, segs, r + model.ir_range).reshape(len(near), s)
+            total[near] = np.maximum(total[near], response(t - r, model))
+
+    noise = rng.uniform(-model.ir_noise, model.ir_noise, size=(n, s))
+    total = np.clip(total + noise, 0.0, 1.0)
+    total[~sensing] = 0.0
+    robots[~sensing] = 0.0
+    return total, robots
+
+
+def sound(pos: np.ndarray, heading: np.ndarray, alive: np.ndarray, model: RobotModel) -> np.ndarray:
+    """Readings (N, 4) of the directional microphones.
+
+    Every alive robot emits omnidirectionally, always on; intensity falls
+    linearly from 1 at the source to 0 at ``sound_range``. Sources sum and
+    cannot be told apart (the perceptual aliasing of 002, Fig. 4.2).
+    Microphone k reads sum_j max(0, cos(phi_kj)) * (1 - d_j / range).
+    """
+    n = len(pos)
+    mics = np.asarray(model.mic_angles)
+    out = np.zeros((n, len(mics)))
+    pairs = neighbour_pairs(pos, alive, model.sound_range)
+    if pairs.count == 0:
+        return out
+    intensity = np.clip(1.0 - pairs.d / model.sound_range, 0.0, 1.0)
+    rel = pairs.bearing - heading[pairs.i]
+    for k, m in enumerate(mics):
+        gain = np.maximum(0.0, np.cos(rel - m))
+        out[:, k] = np.bincount(pairs.i, weights=intensity * gain, minlength=n)
+    out[~alive] = 0.0
+    return out
+
+
+def ground(pos: np.ndarray, zones: list[Zone]) -> np.ndarray:
+    """Index of the zone under each robot (the first that contains it), -1 if none."""
+    out = np.full(len(pos), -1, dtype=np.int64)
+    for k in range(len(zones) - 1, -1, -1):
+        out[zone_contains(zones[k], pos)] = k
+    return out
+
+
+def vector_sum(readings: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """Sum over sensors of reading x the sensor's unit vector, in the robot frame (N, 2)."""
+    return np.stack([readings @ np.cos(angles), readings @ np.sin(angles)], axis=1)
