@@ -46,7 +46,8 @@ STATE_LEDS = (GREEN, RED, BLUE)
 
 class AggregationParams(BehaviourParams):
     p_leave: Annotated[float, Field(ge=0, le=1, description="Probability per step of leaving WAIT for REPEL")] = 1e-4
-    p_return: Annotated[float, Field(ge=0, le=1, description="Probability per step of leaving REPEL for APPROACH")] = 1e-3
+    p_return: Annotated[float, Field(ge=0, le=1, description=(
+        "Probability per step of leaving REPEL for APPROACH"))] = 1e-3
     noise_threshold: Annotated[float, Field(ge=0, le=20, description=(
         "Sound-vector magnitude below which sound is ignored (1 = a robot at distance 0; "
         "0.1 = one robot 90 cm away)"))] = 0.1
@@ -99,7 +100,7 @@ class Aggregation(BaseBehaviour):
         right[waiting] = 0.0
 
         # Transitions, effective next step.
-        close_level = response(params.robot_close_range - 2 * m.radius, m)
+        close_level = response(np.array(params.robot_close_range - 2 * m.radius), m)
         robot_close = obs.ir_robot.max(axis=1, initial=0.0) >= close_level
         u = rng.random(obs.n)
         to_wait = (state == APPROACH) & robot_close & obs.alive

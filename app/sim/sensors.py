@@ -9,6 +9,7 @@ counter-clockwise positive.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -56,7 +57,7 @@ def close_pairs(pos: np.ndarray, mask: np.ndarray, radius: float) -> np.ndarray:
     rows = np.flatnonzero(mask)
     if len(rows) < 2 or radius <= 0:
         return np.zeros((0, 2), dtype=np.intp)
-    tree = cKDTree(pos[rows])
+    tree = cKDTree(pos[rows], balanced_tree=False, compact_nodes=False)  # faster to build, as fast to query
     pairs = tree.query_pairs(radius, output_type="ndarray")
     return rows[pairs] if len(pairs) else np.zeros((0, 2), dtype=np.intp)
 
@@ -78,6 +79,24 @@ def response(gap: np.ndarray, model: RobotModel) -> np.ndarray:
     return np.power(x, model.ir_exponent)
 
 
+_BINS = 720
+_MAX_SPREAD = np.arcsin(1.0 / 1.9)  # angular radius of a body at the closest a contact allows
+
+
+@lru_cache(maxsize=32)
+def _sensor_candidates(model: RobotModel) -> tuple[np.ndarray, np.ndarray]:
+    """For each of ``_BINS`` bearings, the few sensors that can possibly see a
+    body there (a lookup table, so each pair is tested against ~4 sensors,
+    not all of them), and the sensors' unit vectors."""
+    angles = np.asarray(model.ir_angles)
+    centres = -np.pi + (np.arange(_BINS) + 0.5) * 2 * np.pi / _BINS
+    off = np.abs(wrap(centres[:, None] - angles[None, :]))
+    reach = model.ir_aperture / 2.0 + _MAX_SPREAD + np.pi / _BINS
+    k = max(1, int((off <= reach).sum(axis=1).max()))
+    table = np.argsort(off, axis=1, kind="stable")[:, :k]
+    return table, model.ir_directions
+
+
 def _circle_readings(ii: np.ndarray, delta: np.ndarray, target_r: np.ndarray, cos_h: np.ndarray,
                      sin_h: np.ndarray, model: RobotModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Readings of round bodies at ``delta`` (world frame) from robots ``ii``.
@@ -87,18 +106,20 @@ def _circle_readings(ii: np.ndarray, delta: np.ndarray, target_r: np.ndarray, co
     edge. Returns (pair index into ``ii``, sensor index, value) for every
     non-zero reading.
     """
+    table, dirs = _sensor_candidates(model)
     d = np.maximum(np.hypot(delta[:, 0], delta[:, 1]), 1e-9)
     c, s = cos_h[ii], sin_h[ii]
     ux = (delta[:, 0] * c + delta[:, 1] * s) / d  # unit vector to the body, robot frame
     uy = (delta[:, 1] * c - delta[:, 0] * s) / d
-    dirs = model.ir_directions
-    cos_off = ux[:, None] * dirs[None, :, 0] + uy[:, None] * dirs[None, :, 1]
+    b = ((np.arctan2(uy, ux) + np.pi) * (_BINS / (2 * np.pi))).astype(np.intp) % _BINS
+    cand = table[b]  # (P, K)
+    cos_off = ux[:, None] * dirs[cand, 0] + uy[:, None] * dirs[cand, 1]
     edge = np.minimum(model.ir_aperture / 2.0 + np.arcsin(np.minimum(1.0, target_r / d)), np.pi)
     cos_edge = np.cos(edge)[:, None]
     lobe = (cos_off - cos_edge) / (1.0 - cos_edge)
     pi, pk = np.nonzero(lobe > 0)
     gap = d - model.radius - target_r
-    return pi, pk, response(gap, model)[pi] * lobe[pi, pk]
+    return pi, cand[pi, pk], response(gap, model)[pi] * lobe[pi, pk]
 
 
 def ir_proximity(pos: np.ndarray, heading: np.ndarray, sensing: np.ndarray, model: RobotModel,

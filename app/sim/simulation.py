@@ -165,11 +165,10 @@ class Simulation:
             else:
                 head = self.rng_place.uniform(-math.pi, math.pi, len(pos))
             entry["robot_ids"] = self._append_robots(pos, head).tolist()
-        elif isinstance(cmd, RemoveBarrier):
-            if cmd.barrier_id in self.barriers:
-                self.barriers.remove(cmd.barrier_id)
-                self.geometry.remove_barrier(cmd.barrier_id)
-                self.physics.remove_barrier(cmd.barrier_id)
+        elif isinstance(cmd, RemoveBarrier) and cmd.barrier_id in self.barriers:
+            self.barriers.remove(cmd.barrier_id)
+            self.geometry.remove_barrier(cmd.barrier_id)
+            self.physics.remove_barrier(cmd.barrier_id)
         self.command_log.append(entry)
         return entry
 

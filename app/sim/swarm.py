@@ -45,8 +45,11 @@ class Swarm:
     def rows_of(self, robot_ids: np.ndarray | list[int]) -> np.ndarray:
         """Row indices of the given ids; raises KeyError naming an unknown id."""
         ids = np.asarray(robot_ids, dtype=np.int64)
-        rows = np.searchsorted(self.ids, ids)  # ids are appended in increasing order
-        bad = (rows >= self.n) | (self.ids[np.minimum(rows, max(self.n - 1, 0))] != ids) if self.n else np.ones(len(ids), bool)
+        if self.n == 0:
+            bad = np.ones(len(ids), dtype=bool)
+        else:
+            rows = np.searchsorted(self.ids, ids)  # ids are appended in increasing order
+            bad = (rows >= self.n) | (self.ids[np.minimum(rows, self.n - 1)] != ids)
         if np.any(bad):
             raise KeyError(f"unknown robot id {int(ids[np.argmax(bad)])}")
         return rows

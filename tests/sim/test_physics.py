@@ -5,7 +5,6 @@ import pytest
 
 from tests.helpers import wheels_sim, world
 
-
 # Each model at the step of its study: s-bot 0.1 s (2 substeps), e-puck 32 ms.
 STEPPING = {"sbot": (0.1, 2), "epuck": (0.032, 1)}
 PENETRATION = 0.0025  # a quarter of the 1 cm wall

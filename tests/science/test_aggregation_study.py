@@ -1,0 +1,68 @@
+"""The probabilistic aggregation study's findings (002, Sec. 5.3-5.4), on its
+presets: 20 s-bots, 2 x 2 m arena, 160000 steps of 0.1 s, medians over seeds
+as the study compares them (it used 50 runs; we use SEEDS)."""
+
+from __future__ import annotations
+
+import statistics
+
+import pytest
+
+from tests.science.runs import at_step, run_many
+
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("aggregation-study")]
+
+SEEDS = range(5)
+STRATEGIES = (1, 2, 3, 4)
+
+
+@pytest.fixture(scope="module")
+def study() -> dict[int, list[dict]]:
+    jobs = [(f"aggregation-strategy-{k}", seed, None, {}) for k in STRATEGIES for seed in SEEDS]
+    results = run_many(jobs)
+    return {k: [r for r in results if r["preset"] == f"aggregation-strategy-{k}"] for k in STRATEGIES}
+
+
+def median_final(study, k: int, metric: str) -> float:
+    return statistics.median(r["final"][metric] for r in study[k])
+
+
+def test_strategy2_freezes_no_robot_ever_leaves_wait(study):
+    for r in study[2]:
+        assert r["final"]["wait_exits"] == 0
+        assert r["final"]["n_wait"] == 20
+        # frozen: the clusters at the end are the clusters of the first 20000 steps
+        assert at_step(r, "ecs_10cm", 20000) == r["final"]["ecs_10cm"]
+
+
+def test_strategy3_ends_with_the_worst_ecs(study):
+    worst = median_final(study, 3, "ecs_10cm")
+    for k in (1, 2, 4):
+        assert worst < median_final(study, k, "ecs_10cm"), k
+    for r in study[3]:
+        assert r["final"]["n_repel"] == 20  # everyone ends in REPEL
+
+
+def test_strategy3_ecs_rises_early_then_falls(study):
+    early = statistics.median(max(at_step(r, "ecs_10cm", s) for s in (1000, 2000, 2500)) for r in study[3])
+    assert early > median_final(study, 3, "ecs_10cm")
+
+
+def test_strategy4_has_the_best_td(study):
+    best = median_final(study, 4, "td_m")
+    for k in (1, 2, 3):
+        assert best > median_final(study, k, "td_m"), k
+
+
+def test_distance_travelled_frozen_strategy_lowest_segregation_highest(study):
+    travelled = {k: median_final(study, k, "distance_travelled_m") for k in STRATEGIES}
+    assert travelled[2] == min(travelled.values())
+    assert travelled[3] == max(travelled.values())
+    assert travelled[1] < travelled[4]
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "Not reproduced: in this reconstruction strategy 1's clusters stay small (median final ECS below strategy 2's "
+    "frozen clusters). Measured figures and the hypotheses tried are in the issue note and README."))
+def test_strategy1_beats_frozen_strategy2_on_ecs_after_the_full_run(study):
+    assert median_final(study, 1, "ecs_10cm") > median_final(study, 2, "ecs_10cm")

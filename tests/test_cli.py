@@ -1,0 +1,54 @@
+import json
+import subprocess
+import sys
+
+import pytest
+
+from app.cli import main
+
+
+def test_presets_lists_one_line_each(capsys):
+    assert main(["presets"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert any(line.startswith("aggregation-strategy-1 ") for line in lines)
+
+
+def test_presets_json_has_the_fields_scripts_need(capsys):
+    assert main(["presets", "--json"]) == 0
+    items = json.loads(capsys.readouterr().out)
+    assert {"id", "version", "behaviour", "description", "reference"} <= set(items[0])
+    assert "aggregation-strategy-4" in {i["id"] for i in items}
+
+
+def test_run_json_prints_one_object(capsys, tmp_path):
+    out = tmp_path / "m.csv"
+    assert main(["run", "random-walk", "--steps", "50", "--robots", "30", "--seed", "4",
+                 "--set", "speed=0.5", "--out", str(out), "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["steps"] == 50 and res["seed"] == 4 and res["robots"] == 30
+    assert res["metrics"]["robots_alive"] == 30
+    assert res["steps_per_second"] > 0 and res["real_time_factor"] == pytest.approx(res["steps_per_second"] * 0.1)
+    assert out.read_text().startswith("step,time_s,robots_alive,")
+    meta = json.loads(out.with_suffix(".meta.json").read_text())
+    assert meta["preset_id"] == "random-walk" and meta["params"]["speed"] == 0.5
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["run", "nope"], "unknown preset 'nope'"),
+    (["run", "random-walk", "--set", "bogus=1"], "unknown parameter 'bogus'"),
+    (["run", "random-walk", "--set", "speed=fast"], "speed"),
+    (["run", "random-walk", "--set", "speed"], "name=value"),
+    (["run", "random-walk", "--steps", "0"], "--steps"),
+    (["run", "random-walk", "--robots", "-3"], "robots"),
+])
+def test_bad_input_is_one_line_and_exit_code_2(argv, needle, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert needle in err and "\n" not in err and "Traceback" not in err
+
+
+def test_console_script_runs():
+    res = subprocess.run([sys.executable, "-m", "app.cli", "run", "random-walk", "--steps", "5", "--quiet"],
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert "robots_alive" in res.stdout
