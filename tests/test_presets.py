@@ -91,3 +91,28 @@ def test_overrides_are_validated():
     with pytest.raises(PresetError, match="p_return"):
         build_simulation(p, overrides={"p_return": -0.1})
     assert build_simulation(p, overrides={"p_return": 0.5}).params.p_return == 0.5
+
+
+def test_preset_events_are_scheduled_at_their_step_or_time():
+    data = _base()
+    data["world"]["barriers"] = [{"id": "gate", "start": [0.0, -1.0], "end": [0.0, 1.0]}]
+    data["events"] = [
+        {"at_step": 2, "action": "kill_robots", "robots": [0, 1]},
+        {"at_time": 0.5, "action": "remove_barrier", "barrier": "gate"},
+        {"at_step": 3, "action": "set_params", "params": {"p_leave": 0.5}},
+        {"at_step": 4, "action": "add_robots", "count": 2},
+    ]
+    sim = build_simulation(parse_preset(data))
+    for _ in range(6):
+        sim.step()
+    assert [(e["step"], e["kind"]) for e in sim.command_log] == [
+        (2, "kill_robots"), (3, "set_params"), (4, "add_robots"), (5, "remove_barrier")]
+    assert sim.swarm.n == 22 and sim.swarm.n_alive == 20 and sim.params.p_leave == 0.5
+    assert sim.barriers == []
+
+
+def test_event_needs_exactly_one_time():
+    data = _base()
+    data["events"] = [{"action": "kill_robots", "robots": [0]}]
+    with pytest.raises(PresetError, match="exactly one of at_step or at_time"):
+        parse_preset(data)

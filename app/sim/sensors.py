@@ -150,9 +150,10 @@ def ir_proximity(pos: np.ndarray, heading: np.ndarray, sensing: np.ndarray, mode
         ii = np.concatenate([pairs[:, 0], pairs[:, 1]])
         jj = np.concatenate([pairs[:, 1], pairs[:, 0]])
         k, sensor, value = _circle_readings(ii, pos[jj] - pos[ii], np.full(len(ii), r), cos_h, sin_h, model)
-        np.maximum.at(total, (ii[k], sensor), value)
+        cell = ii[k] * s + sensor  # flat indices: ufunc.at is ~10x faster on 1-D
+        np.maximum.at(total.reshape(-1), cell, value)
         emitting = sensing[jj[k]]
-        np.maximum.at(robots, (ii[k][emitting], sensor[emitting]), value[emitting])
+        np.maximum.at(robots.reshape(-1), cell[emitting], value[emitting])
 
     # Other circles (movable pucks), seen like robots but never as robots.
     if extra_circles is not None and len(extra_circles[0]):
@@ -162,7 +163,7 @@ def ir_proximity(pos: np.ndarray, heading: np.ndarray, sensing: np.ndarray, mode
         if len(ii):
             jj = np.concatenate([np.asarray(x, dtype=np.intp) for x in near])
             k, sensor, value = _circle_readings(ii, cpos[jj] - pos[ii], crad[jj], cos_h, sin_h, model)
-            np.maximum.at(total, (ii[k], sensor), value)
+            np.maximum.at(total.reshape(-1), ii[k] * s + sensor, value)
 
     # Static surfaces: one ray per sensor, only for robots near a surface.
     segs = geometry.sensed
@@ -175,10 +176,11 @@ def ir_proximity(pos: np.ndarray, heading: np.ndarray, sensing: np.ndarray, mode
             t = ray_cast(origins, dirs, segs, r + model.ir_range).reshape(len(near), s)
             total[near] = np.maximum(total[near], response(t - r, model))
 
-    noise = rng.uniform(-model.ir_noise, model.ir_noise, size=(n, s))
-    total = np.clip(total + noise, 0.0, 1.0)
-    total[~sensing] = 0.0
-    robots[~sensing] = 0.0
+    total += rng.uniform(-model.ir_noise, model.ir_noise, size=(n, s))
+    np.clip(total, 0.0, 1.0, out=total)
+    if not sensing.all():
+        total[~sensing] = 0.0
+        robots[~sensing] = 0.0
     return total, robots
 
 
