@@ -13,10 +13,23 @@ vector sits above IR obstacle avoidance.
               close to each other).  U(0,1) < p_leave -> REPEL
 
 S is the sum of the 4 microphones' direction vectors scaled by their
-readings; O the same sum over the IR sensors. Transitions drawn this step
-take effect on the next. "Robot close" comes from the robots-only IR
-channel (modulated IR): a reading at or above that of a robot whose centre
-is ``robot_close_range`` away. Heading error >= pi/3: turn in place.
+readings; O the same sum over the IR sensors (Algorithm 1 thresholds |O|;
+the prose thresholds single readings). Summed over 15 sensors, the 5% white
+noise alone takes |O| over 10% in about 6% of steps: robots jitter a little
+in open floor, and strategy 4's moving clusters stay loose, as the thesis
+describes them (Sec. 5.4: sparser than strategy 1's, caught at 13 cm).
+
+Transitions drawn this step take effect on the next, and are taken in the
+FSM's order within one step (APPROACH -> WAIT -> REPEL -> APPROACH), each
+with its own draw. With p_leave = p_return = 1 a robot therefore "never
+remains in states other than approach" and strategy 4 is "equivalent to a
+fully reactive control with only approach and obstacle avoidance" (Sec.
+5.3.4); taking one transition per step instead would make it stand still,
+stepping through WAIT and REPEL in place, next to its neighbours.
+
+"Robot close" comes from the robots-only IR channel (modulated IR): a
+reading at or above that of a robot whose centre is ``robot_close_range``
+away. Heading error >= pi/3: turn in place.
 
 Strategies of Sec. 5: 1 (p_leave 1e-4, p_return 1e-3), 2 (p_leave 0,
 frozen), 3 (p_return 0, segregation), 4 (both 1, drifting clusters).
@@ -99,16 +112,15 @@ class Aggregation(BaseBehaviour):
         left[waiting] = 0.0
         right[waiting] = 0.0
 
-        # Transitions, effective next step.
+        # Transitions, effective next step, taken in the FSM's order so that
+        # one step can chain them (APPROACH -> WAIT -> REPEL -> APPROACH).
         close_level = response(np.array(params.robot_close_range - 2 * m.radius), m)
         robot_close = obs.ir_robot.max(axis=1, initial=0.0) >= close_level
-        u = rng.random(obs.n)
-        to_wait = (state == APPROACH) & robot_close & obs.alive
-        to_approach = (state == REPEL) & (u < params.p_return)
-        to_repel = waiting & (u < params.p_leave) & obs.alive
-        state[to_wait] = WAIT
-        state[to_approach] = APPROACH
+        u_leave, u_return = rng.random((2, obs.n))
+        state[(state == APPROACH) & robot_close & obs.alive] = WAIT
+        to_repel = (state == WAIT) & (u_leave < params.p_leave) & obs.alive
         state[to_repel] = REPEL
+        state[(state == REPEL) & (u_return < params.p_return)] = APPROACH
         mem.wait_exits += int(to_repel.sum())
         return Command(left=left, right=right, led=led_by_state(state, STATE_LEDS))
 

@@ -3,8 +3,9 @@ against, and the load of the speed benchmark.
 
 Each robot drives straight at ``speed``; with probability ``p_turn`` per
 step it starts turning in place, in a random direction, for a random number
-of steps up to ``max_turn_steps``. When the IR obstacle vector exceeds
-``avoid_threshold`` it turns away from it (subsumption: avoidance wins).
+of steps up to ``max_turn_steps``. When an IR reading exceeds
+``avoid_threshold`` it turns away from the obstacle vector (subsumption:
+avoidance wins).
 """
 
 from __future__ import annotations
@@ -28,8 +29,8 @@ class RandomWalkParams(BehaviourParams):
     speed: Annotated[float, Field(gt=0, le=1, description="Wheel speed as a fraction of the model's top speed")] = 1.0
     p_turn: Annotated[float, Field(ge=0, le=1, description="Probability per step of starting a random turn")] = 0.02
     max_turn_steps: Annotated[int, Field(ge=1, le=1000, description="Longest random turn (steps)")] = 20
-    avoid_threshold: Annotated[float, Field(ge=0, le=15, description=(
-        "Obstacle-vector magnitude above which the robot avoids (fraction of the IR range)"))] = 0.1
+    avoid_threshold: Annotated[float, Field(ge=0, le=1, description=(
+        "IR reading above which the robot avoids obstacles (fraction of the IR range)"))] = 0.1
 
 
 @dataclass
@@ -64,7 +65,7 @@ class RandomWalk(BaseBehaviour):
         mem.turn_left[turning] -= 1
 
         o_vec = vector_sum(obs.ir, np.asarray(m.ir_angles))
-        avoid = np.hypot(*o_vec.T) > params.avoid_threshold
+        avoid = obs.ir.max(axis=1, initial=0.0) > params.avoid_threshold
         mem.avoiding = avoid
         if avoid.any():
             al, ar = steer(-o_vec[avoid], v)
