@@ -28,7 +28,7 @@ class ConstantWheels(BaseBehaviour):
 
     NAME = "test_constant_wheels"
     Params = WheelsParams
-    SENSORS = frozenset({"ir", "sound", "ground"})
+    SENSORS = frozenset({"ir", "ir_robot", "sound", "ground"})
     METRICS = ("mean_x",)
 
     def init(self, n: int, params: Any, rng: np.random.Generator) -> WheelsMemory:

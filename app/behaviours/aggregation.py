@@ -82,7 +82,7 @@ class AggregationMemory(BehaviourMemory):
 class Aggregation(BaseBehaviour):
     NAME = "aggregation"
     Params = AggregationParams
-    SENSORS = frozenset({"ir", "sound"})
+    SENSORS = frozenset({"ir", "ir_robot", "sound"})
     METRICS = ("ecs_10cm", "ecs_13cm", "td_m", "largest_cluster_fraction", "distance_travelled_m",
                "n_approach", "n_repel", "n_wait", "wait_exits")
     DESCRIPTION = "Approach / repel / wait on sound with p_leave and p_return (002)"

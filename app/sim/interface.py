@@ -19,7 +19,7 @@ from app.sim.sensors import Pairs
 if TYPE_CHECKING:
     from app.sim.simulation import Simulation
 
-SENSOR_NAMES = frozenset({"ir", "sound", "neighbours", "ground"})
+SENSOR_NAMES = frozenset({"ir", "ir_robot", "sound", "neighbours", "ground"})
 
 
 @dataclass

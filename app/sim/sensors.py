@@ -43,10 +43,9 @@ class Pairs:
         return np.bincount(self.i, minlength=n)
 
 
-def _directed(rows: np.ndarray, pos: np.ndarray, pairs: np.ndarray) -> Pairs:
-    a, b = rows[pairs[:, 0]], rows[pairs[:, 1]]
-    i = np.concatenate([a, b])
-    j = np.concatenate([b, a])
+def _directed(pos: np.ndarray, pairs: np.ndarray) -> Pairs:
+    i = pairs.T.ravel()  # (a, b) then (b, a)
+    j = pairs[:, ::-1].T.ravel()
     delta = pos[j] - pos[i]
     d = np.hypot(delta[:, 0], delta[:, 1])
     return Pairs(i=i, j=j, d=d, bearing=np.arctan2(delta[:, 1], delta[:, 0]))
@@ -70,7 +69,7 @@ def neighbour_pairs(pos: np.ndarray, mask: np.ndarray, radius: float,
     if occluders is not None and len(occluders) and len(pairs):
         blocked = segments_cross(pos[pairs[:, 0]], pos[pairs[:, 1]], occluders)
         pairs = pairs[~blocked]
-    return _directed(np.arange(len(pos)), pos, pairs)
+    return _directed(pos, pairs)
 
 
 def response(gap: np.ndarray, model: RobotModel) -> np.ndarray:
@@ -124,7 +123,8 @@ def _circle_readings(ii: np.ndarray, delta: np.ndarray, target_r: np.ndarray, co
 
 def ir_proximity(pos: np.ndarray, heading: np.ndarray, sensing: np.ndarray, model: RobotModel,
                  geometry: StaticGeometry, rng: np.random.Generator,
-                 extra_circles: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+                 extra_circles: tuple[np.ndarray, np.ndarray] | None = None,
+                 robot_channel: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
     """IR proximity sectors, each in [0, 1]: 1 touching, falling as
     (1 - gap / ir_range) ** ir_exponent to 0 at ``ir_range`` beyond the body
     surface; the maximum over what the sector sees, plus white noise of
@@ -134,12 +134,13 @@ def ir_proximity(pos: np.ndarray, heading: np.ndarray, sensing: np.ndarray, mode
     Returns (all, robots): readings (N, S) of everything, and of robots only
     (alive robots' modulated IR, the "robot close" feature extractor of 002
     Sec. 3; demodulation rejects the white noise, so this channel has none).
-    Robots that do not sense (powered down) read zeros.
+    Robots that do not sense (powered down) read zeros. With
+    ``robot_channel`` False the second array is not computed (None).
     """
     n, s = len(pos), len(model.ir_angles)
     r = model.radius
     total = np.zeros((n, s))
-    robots = np.zeros((n, s))
+    robots = np.zeros((n, s)) if robot_channel else None
     if n == 0:
         return total, robots
     cos_h, sin_h = np.cos(heading), np.sin(heading)
@@ -147,13 +148,16 @@ def ir_proximity(pos: np.ndarray, heading: np.ndarray, sensing: np.ndarray, mode
     # Robots (alive or not: a powered-down robot is still a body).
     pairs = close_pairs(pos, np.ones(n, bool), 2 * r + model.ir_range)
     if len(pairs):
-        ii = np.concatenate([pairs[:, 0], pairs[:, 1]])
-        jj = np.concatenate([pairs[:, 1], pairs[:, 0]])
-        k, sensor, value = _circle_readings(ii, pos[jj] - pos[ii], np.full(len(ii), r), cos_h, sin_h, model)
+        ii = pairs.T.ravel()  # both directions: (a, b) then (b, a)
+        jj = pairs[:, ::-1].T.ravel()
+        delta = pos[pairs[:, 1]] - pos[pairs[:, 0]]
+        k, sensor, value = _circle_readings(ii, np.concatenate([delta, -delta]), np.full(len(ii), r),
+                                            cos_h, sin_h, model)
         cell = ii[k] * s + sensor  # flat indices: ufunc.at is ~10x faster on 1-D
         np.maximum.at(total.reshape(-1), cell, value)
-        emitting = sensing[jj[k]]
-        np.maximum.at(robots.reshape(-1), cell[emitting], value[emitting])
+        if robots is not None:
+            emitting = sensing[jj[k]]
+            np.maximum.at(robots.reshape(-1), cell[emitting], value[emitting])
 
     # Other circles (movable pucks), seen like robots but never as robots.
     if extra_circles is not None and len(extra_circles[0]):
@@ -180,7 +184,8 @@ def ir_proximity(pos: np.ndarray, heading: np.ndarray, sensing: np.ndarray, mode
     np.clip(total, 0.0, 1.0, out=total)
     if not sensing.all():
         total[~sensing] = 0.0
-        robots[~sensing] = 0.0
+        if robots is not None:
+            robots[~sensing] = 0.0
     return total, robots
 
 

@@ -178,9 +178,9 @@ class Simulation:
         obs = Observation(step=self.step_count, time=self.time, dt=self.dt, model=self.model,
                           pos=sw.pos, heading=sw.heading, alive=sw.alive)
         want = self.behaviour.SENSORS
-        if "ir" in want:
-            obs.ir, obs.ir_robot = sensors.ir_proximity(sw.pos, sw.heading, sw.alive, self.model,
-                                                        self.geometry, self.rng_sensors)
+        if "ir" in want or "ir_robot" in want:
+            obs.ir, obs.ir_robot = sensors.ir_proximity(sw.pos, sw.heading, sw.alive, self.model, self.geometry,
+                                                        self.rng_sensors, robot_channel="ir_robot" in want)
         if "sound" in want:
             obs.sound = sensors.sound(sw.pos, sw.heading, sw.alive, self.model)
         if "neighbours" in want:

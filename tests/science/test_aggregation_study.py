@@ -8,7 +8,7 @@ import statistics
 
 import pytest
 
-from tests.science.runs import at_step, run_many
+from app.batch import Job, at_step, run_many
 
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("aggregation-study")]
 
@@ -18,7 +18,7 @@ STRATEGIES = (1, 2, 3, 4)
 
 @pytest.fixture(scope="module")
 def study() -> dict[int, list[dict]]:
-    jobs = [(f"aggregation-strategy-{k}", seed, None, {}) for k in STRATEGIES for seed in SEEDS]
+    jobs = [Job(f"aggregation-strategy-{k}", seed) for k in STRATEGIES for seed in SEEDS]
     results = run_many(jobs)
     return {k: [r for r in results if r["preset"] == f"aggregation-strategy-{k}"] for k in STRATEGIES}
 
