@@ -48,7 +48,7 @@ from app.behaviours import register
 from app.behaviours.base import BLUE, GREEN, RED, BaseBehaviour, BehaviourParams, led_by_state, steer
 from app.sim.cluster_metrics import expected_cluster_size, largest_cluster_fraction, total_pairwise_distance
 from app.sim.interface import BehaviourMemory, Command, Observation
-from app.sim.sensors import response, vector_sum
+from app.sim.sensors import norm, response, vector_sum
 
 if TYPE_CHECKING:
     from app.sim.simulation import Simulation
@@ -97,8 +97,8 @@ class Aggregation(BaseBehaviour):
         state = mem.state
         s_vec = vector_sum(obs.sound, np.asarray(m.mic_angles))
         o_vec = vector_sum(obs.ir, np.asarray(m.ir_angles))
-        avoid = np.hypot(*o_vec.T) > params.avoid_threshold
-        heard = np.hypot(*s_vec.T) > params.noise_threshold
+        avoid = norm(o_vec) > params.avoid_threshold
+        heard = norm(s_vec) > params.noise_threshold
 
         target = np.tile([1.0, 0.0], (obs.n, 1))  # straight on
         up = heard & (state == APPROACH)

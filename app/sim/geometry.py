@@ -151,40 +151,36 @@ def _cross(ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray) -> np
     return ax * by - ay * bx
 
 
+def _crossings(p: np.ndarray, r: np.ndarray, segments: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Where segments p[k] + t r[k], t in [0, 1], cross ``segments`` (M, 4):
+    t (K, M) and whether they cross at all (K, M)."""
+    px, py = p[:, 0:1], p[:, 1:2]
+    rx, ry = r[:, 0:1], r[:, 1:2]
+    ax, ay = segments[None, :, 0], segments[None, :, 1]
+    ex, ey = segments[None, :, 2] - ax, segments[None, :, 3] - ay
+    denom = _cross(rx, ry, ex, ey)
+    parallel = np.abs(denom) <= 1e-12
+    inv = 1.0 / np.where(parallel, 1.0, denom)  # no divide-by-zero; parallel pairs never cross
+    wx, wy = ax - px, ay - py
+    t = _cross(wx, wy, ex, ey) * inv
+    u = _cross(wx, wy, rx, ry) * inv
+    return t, ~parallel & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)
+
+
 def ray_cast(origins: np.ndarray, dirs: np.ndarray, segments: np.ndarray, max_len: float) -> np.ndarray:
     """Distance along each ray (R,) to the nearest segment, ``inf`` if none
     within ``max_len``. ``dirs`` are unit vectors."""
     if len(origins) == 0 or len(segments) == 0:
         return np.full(len(origins), np.inf)
-    ox, oy = origins[:, 0:1], origins[:, 1:2]
-    dx, dy = dirs[:, 0:1], dirs[:, 1:2]
-    ax, ay = segments[None, :, 0], segments[None, :, 1]
-    ex, ey = segments[None, :, 2] - ax, segments[None, :, 3] - ay
-    denom = _cross(dx, dy, ex, ey)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        wx, wy = ax - ox, ay - oy
-        t = _cross(wx, wy, ex, ey) / denom
-        u = _cross(wx, wy, dx, dy) / denom
-    hit = (np.abs(denom) > 1e-12) & (t >= 0) & (t <= max_len) & (u >= 0) & (u <= 1)
-    t = np.where(hit, t, np.inf)
-    return t.min(axis=1)
+    t, hit = _crossings(origins, dirs * max_len, segments)
+    return np.where(hit, t, np.inf).min(axis=1) * max_len
 
 
 def segments_cross(p: np.ndarray, q: np.ndarray, segments: np.ndarray) -> np.ndarray:
     """For each segment p[k]-q[k] (P, 2), whether it crosses any of ``segments``."""
     if len(p) == 0 or len(segments) == 0:
         return np.zeros(len(p), dtype=bool)
-    px, py = p[:, 0:1], p[:, 1:2]
-    rx, ry = q[:, 0:1] - px, q[:, 1:2] - py
-    ax, ay = segments[None, :, 0], segments[None, :, 1]
-    ex, ey = segments[None, :, 2] - ax, segments[None, :, 3] - ay
-    denom = _cross(rx, ry, ex, ey)
-    wx, wy = ax - px, ay - py
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = _cross(wx, wy, ex, ey) / denom
-        u = _cross(wx, wy, rx, ry) / denom
-    hit = (np.abs(denom) > 1e-12) & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)
-    return hit.any(axis=1)
+    return _crossings(p, q - p, segments)[1].any(axis=1)
 
 
 def point_segment_distance(points: np.ndarray, segments: np.ndarray) -> np.ndarray:

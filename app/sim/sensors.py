@@ -8,6 +8,7 @@ counter-clockwise positive.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -16,7 +17,13 @@ from scipy.spatial import cKDTree
 
 from app.sim.geometry import StaticGeometry, ray_cast, segments_cross, zone_contains
 from app.sim.models import RobotModel
+from app.sim.pair_index import PairIndex
 from app.sim.spec import Zone
+
+
+def norm(v: np.ndarray) -> np.ndarray:
+    """Row lengths of (N, 2) vectors; several times faster than np.hypot."""
+    return np.sqrt(np.einsum("ij,ij->i", v, v))
 
 
 def wrap(a: np.ndarray) -> np.ndarray:
@@ -47,12 +54,15 @@ def _directed(pos: np.ndarray, pairs: np.ndarray) -> Pairs:
     i = pairs.T.ravel()  # (a, b) then (b, a)
     j = pairs[:, ::-1].T.ravel()
     delta = pos[j] - pos[i]
-    d = np.hypot(delta[:, 0], delta[:, 1])
+    d = norm(delta)
     return Pairs(i=i, j=j, d=d, bearing=np.arctan2(delta[:, 1], delta[:, 0]))
 
 
-def close_pairs(pos: np.ndarray, mask: np.ndarray, radius: float) -> np.ndarray:
-    """Unordered pairs (P, 2) of row indices among ``mask`` within ``radius``."""
+def close_pairs(pos: np.ndarray, mask: np.ndarray, radius: float, index: PairIndex | None = None) -> np.ndarray:
+    """Unordered pairs (P, 2) of row indices among ``mask`` within ``radius``
+    (from the run's cached ``index`` when given, else a fresh tree)."""
+    if index is not None:
+        return index.pairs(pos, radius, mask)
     rows = np.flatnonzero(mask)
     if len(rows) < 2 or radius <= 0:
         return np.zeros((0, 2), dtype=np.intp)
@@ -62,10 +72,10 @@ def close_pairs(pos: np.ndarray, mask: np.ndarray, radius: float) -> np.ndarray:
 
 
 def neighbour_pairs(pos: np.ndarray, mask: np.ndarray, radius: float,
-                    occluders: np.ndarray | None = None) -> Pairs:
+                    occluders: np.ndarray | None = None, index: PairIndex | None = None) -> Pairs:
     """Robots within ``radius`` of each other with a clear line of sight
     (walls, obstacles and barriers in ``occluders`` block it)."""
-    pairs = close_pairs(pos, mask, radius)
+    pairs = close_pairs(pos, mask, radius, index)
     if occluders is not None and len(occluders) and len(pairs):
         blocked = segments_cross(pos[pairs[:, 0]], pos[pairs[:, 1]], occluders)
         pairs = pairs[~blocked]
@@ -83,20 +93,21 @@ _MAX_SPREAD = np.arcsin(1.0 / 1.9)  # angular radius of a body at the closest a 
 
 
 @lru_cache(maxsize=32)
-def _sensor_candidates(model: RobotModel) -> tuple[np.ndarray, np.ndarray]:
+def _sensor_candidates(model: RobotModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For each of ``_BINS`` bearings, the few sensors that can possibly see a
     body there (a lookup table, so each pair is tested against ~4 sensors,
-    not all of them), and the sensors' unit vectors."""
+    not all of them), and those sensors' unit vectors (x and y tables)."""
     angles = np.asarray(model.ir_angles)
     centres = -np.pi + (np.arange(_BINS) + 0.5) * 2 * np.pi / _BINS
     off = np.abs(wrap(centres[:, None] - angles[None, :]))
     reach = model.ir_aperture / 2.0 + _MAX_SPREAD + np.pi / _BINS
     k = max(1, int((off <= reach).sum(axis=1).max()))
     table = np.argsort(off, axis=1, kind="stable")[:, :k]
-    return table, model.ir_directions
+    dirs = model.ir_directions
+    return table, dirs[table, 0], dirs[table, 1]
 
 
-def _circle_readings(ii: np.ndarray, delta: np.ndarray, target_r: np.ndarray, cos_h: np.ndarray,
+def _circle_readings(ii: np.ndarray, delta: np.ndarray, target_r: np.ndarray | float, cos_h: np.ndarray,
                      sin_h: np.ndarray, model: RobotModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Readings of round bodies at ``delta`` (world frame) from robots ``ii``.
 
@@ -105,26 +116,28 @@ def _circle_readings(ii: np.ndarray, delta: np.ndarray, target_r: np.ndarray, co
     edge. Returns (pair index into ``ii``, sensor index, value) for every
     non-zero reading.
     """
-    table, dirs = _sensor_candidates(model)
-    d = np.maximum(np.hypot(delta[:, 0], delta[:, 1]), 1e-9)
+    table, table_x, table_y = _sensor_candidates(model)
+    d = np.maximum(norm(delta), 1e-9)
     c, s = cos_h[ii], sin_h[ii]
     ux = (delta[:, 0] * c + delta[:, 1] * s) / d  # unit vector to the body, robot frame
     uy = (delta[:, 1] * c - delta[:, 0] * s) / d
     b = ((np.arctan2(uy, ux) + np.pi) * (_BINS / (2 * np.pi))).astype(np.intp) % _BINS
-    cand = table[b]  # (P, K)
-    cos_off = ux[:, None] * dirs[cand, 0] + uy[:, None] * dirs[cand, 1]
-    edge = np.minimum(model.ir_aperture / 2.0 + np.arcsin(np.minimum(1.0, target_r / d)), np.pi)
-    cos_edge = np.cos(edge)[:, None]
-    lobe = (cos_off - cos_edge) / (1.0 - cos_edge)
-    pi, pk = np.nonzero(lobe > 0)
+    cos_off = ux[:, None] * table_x[b] + uy[:, None] * table_y[b]  # (P, K), row gathers only
+    # cos(half + asin(x)) with x = r / d, the body's angular radius, without trig
+    x = np.minimum(1.0, target_r / d)
+    half = model.ir_aperture / 2.0
+    cos_edge = math.cos(half) * np.sqrt(1.0 - x * x) - math.sin(half) * x
+    cos_off -= cos_edge[:, None]
+    pi, pk = np.nonzero(cos_off > 0)
     gap = d - model.radius - target_r
-    return pi, cand[pi, pk], response(gap, model)[pi] * lobe[pi, pk]
+    value = response(np.broadcast_to(gap, d.shape)[pi], model) * cos_off[pi, pk] / (1.0 - cos_edge[pi])
+    return pi, table[b[pi], pk], value
 
 
 def ir_proximity(pos: np.ndarray, heading: np.ndarray, sensing: np.ndarray, model: RobotModel,
                  geometry: StaticGeometry, rng: np.random.Generator,
                  extra_circles: tuple[np.ndarray, np.ndarray] | None = None,
-                 robot_channel: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+                 robot_channel: bool = True, index: PairIndex | None = None) -> tuple[np.ndarray, np.ndarray | None]:
     """IR proximity sectors, each in [0, 1]: 1 touching, falling as
     (1 - gap / ir_range) ** ir_exponent to 0 at ``ir_range`` beyond the body
     surface; the maximum over what the sector sees, plus white noise of
@@ -146,13 +159,12 @@ def ir_proximity(pos: np.ndarray, heading: np.ndarray, sensing: np.ndarray, mode
     cos_h, sin_h = np.cos(heading), np.sin(heading)
 
     # Robots (alive or not: a powered-down robot is still a body).
-    pairs = close_pairs(pos, np.ones(n, bool), 2 * r + model.ir_range)
+    pairs = close_pairs(pos, np.ones(n, bool), 2 * r + model.ir_range, index)
     if len(pairs):
         ii = pairs.T.ravel()  # both directions: (a, b) then (b, a)
         jj = pairs[:, ::-1].T.ravel()
         delta = pos[pairs[:, 1]] - pos[pairs[:, 0]]
-        k, sensor, value = _circle_readings(ii, np.concatenate([delta, -delta]), np.full(len(ii), r),
-                                            cos_h, sin_h, model)
+        k, sensor, value = _circle_readings(ii, np.concatenate([delta, -delta]), r, cos_h, sin_h, model)
         cell = ii[k] * s + sensor  # flat indices: ufunc.at is ~10x faster on 1-D
         np.maximum.at(total.reshape(-1), cell, value)
         if robots is not None:
@@ -189,7 +201,8 @@ def ir_proximity(pos: np.ndarray, heading: np.ndarray, sensing: np.ndarray, mode
     return total, robots
 
 
-def sound(pos: np.ndarray, heading: np.ndarray, alive: np.ndarray, model: RobotModel) -> np.ndarray:
+def sound(pos: np.ndarray, heading: np.ndarray, alive: np.ndarray, model: RobotModel,
+          index: PairIndex | None = None) -> np.ndarray:
     """Readings (N, 4) of the directional microphones.
 
     Every alive robot emits omnidirectionally, always on; intensity falls
@@ -200,7 +213,7 @@ def sound(pos: np.ndarray, heading: np.ndarray, alive: np.ndarray, model: RobotM
     n = len(pos)
     mics = np.asarray(model.mic_angles)
     out = np.zeros((n, len(mics)))
-    pairs = neighbour_pairs(pos, alive, model.sound_range)
+    pairs = neighbour_pairs(pos, alive, model.sound_range, index=index)
     if pairs.count == 0:
         return out
     intensity = np.clip(1.0 - pairs.d / model.sound_range, 0.0, 1.0)

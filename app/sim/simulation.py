@@ -22,6 +22,7 @@ from app.sim.commands import AddRobots, Command, KillRobots, RemoveBarrier, SetP
 from app.sim.geometry import build_static_geometry
 from app.sim.interface import Behaviour, Observation
 from app.sim.models import get_model
+from app.sim.pair_index import PairIndex
 from app.sim.physics import PhysicsWorld
 from app.sim.placement import free_positions
 from app.sim.recorder import Recorder
@@ -83,6 +84,7 @@ class Simulation:
         self.physics = PhysicsWorld(world, self.half_size, self.model, dt, substeps)
         self.barriers = [b.id for b in world.barriers]
         self.swarm = Swarm()
+        self.pair_index = PairIndex()
         self.step_count = 0
         self.timings = Timings()
         self.command_log: list[dict[str, Any]] = []
@@ -179,13 +181,14 @@ class Simulation:
                           pos=sw.pos, heading=sw.heading, alive=sw.alive)
         want = self.behaviour.SENSORS
         if "ir" in want or "ir_robot" in want:
-            obs.ir, obs.ir_robot = sensors.ir_proximity(sw.pos, sw.heading, sw.alive, self.model, self.geometry,
-                                                        self.rng_sensors, robot_channel="ir_robot" in want)
+            obs.ir, obs.ir_robot = sensors.ir_proximity(
+                sw.pos, sw.heading, sw.alive, self.model, self.geometry, self.rng_sensors,
+                robot_channel="ir_robot" in want, index=self.pair_index)
         if "sound" in want:
-            obs.sound = sensors.sound(sw.pos, sw.heading, sw.alive, self.model)
+            obs.sound = sensors.sound(sw.pos, sw.heading, sw.alive, self.model, index=self.pair_index)
         if "neighbours" in want:
             obs.neighbours = sensors.neighbour_pairs(sw.pos, sw.alive, self.behaviour.neighbour_range(self.params),
-                                                     self.geometry.occluders)
+                                                     self.geometry.occluders, index=self.pair_index)
         if "ground" in want:
             obs.ground = sensors.ground(sw.pos, self.world.zones)
         return obs
@@ -208,7 +211,7 @@ class Simulation:
         before = sw.pos
         sw.pos, sw.heading = self.physics.robot_state()
         t4 = time.perf_counter()
-        sw.travelled += np.hypot(*(sw.pos - before).T)
+        sw.travelled += sensors.norm(sw.pos - before)
         if cmd.led is not None:
             sw.led = np.where(sw.alive[:, None], cmd.led, 0).astype(np.uint8)
         self.step_count += 1
