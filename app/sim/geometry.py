@@ -180,8 +180,7 @@ def segments_cross(p: np.ndarray, q: np.ndarray, segments: np.ndarray) -> np.nda
     """For each segment p[k]-q[k] (P, 2), whether it crosses any of ``segments``."""
     if len(p) == 0 or len(segments) == 0:
         return np.zeros(len(p), dtype=bool)
-    hit: np.ndarray = _crossings(p, q - p, segments)[1].any(axis=1)
-    return hit
+    return np.any(_crossings(p, q - p, segments)[1], axis=1)
 
 
 def point_segment_distance(points: np.ndarray, segments: np.ndarray) -> np.ndarray:
