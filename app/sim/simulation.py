@@ -85,6 +85,9 @@ class Simulation:
         self.barriers = [b.id for b in world.barriers]
         self.swarm = Swarm()
         self.pair_index = PairIndex()
+        # pucks are round: IR sees them like robots (boxes are left to the box-pushing issue)
+        self._puck_rows = np.array([k for k, o in enumerate(world.objects) if o.kind == "puck"], dtype=np.intp)
+        self._puck_radii = np.array([world.objects[k].radius or 0.02 for k in self._puck_rows])
         self.step_count = 0
         self.timings = Timings()
         self.command_log: list[dict[str, Any]] = []
@@ -181,8 +184,11 @@ class Simulation:
                           pos=sw.pos, heading=sw.heading, alive=sw.alive)
         want = self.behaviour.SENSORS
         if "ir" in want or "ir_robot" in want:
+            pucks = None
+            if len(self._puck_rows):
+                pucks = (self.physics.object_state()[0][self._puck_rows], self._puck_radii)
             obs.ir, obs.ir_robot = sensors.ir_proximity(
-                sw.pos, sw.heading, sw.alive, self.model, self.geometry, self.rng_sensors,
+                sw.pos, sw.heading, sw.alive, self.model, self.geometry, self.rng_sensors, extra_circles=pucks,
                 robot_channel="ir_robot" in want, index=self.pair_index)
         if "sound" in want:
             obs.sound = sensors.sound(sw.pos, sw.heading, sw.alive, self.model, index=self.pair_index)

@@ -119,3 +119,11 @@ def test_ground_reports_the_zone_under_each_robot():
              {"kind": "dirt", "shape": "rect", "center": (-0.5, 0.0), "size": (0.4, 0.2)}]
     spec = world([(0.5, 0.6), (-0.6, 0.05), (0.0, 0.0)], zones=zones)
     assert sensors.ground(np.asarray(spec.placement.positions), spec.zones).tolist() == [0, 1, -1]
+
+
+def test_puck_in_front_is_an_obstacle_but_not_a_robot():
+    spec = world([(0.0, 0.0)], [0.0], objects=[{"kind": "puck", "center": (0.07, 0.0), "radius": 0.02}])
+    sim = wheels_sim(spec, 0.0, 0.0)
+    obs = sim.observe()
+    assert int(np.argmax(obs.ir[0])) == 0 and obs.ir[0, 0] > 0.2
+    assert obs.ir_robot[0].max() == 0
