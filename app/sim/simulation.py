@@ -105,13 +105,20 @@ class Simulation:
         if p.mode == "positions":
             pos = np.asarray(p.positions[:n], dtype=float).reshape(-1, 2)
         else:
-            pos = free_positions(n, self.rng_place, self.geometry, self.model.radius,
-                                 np.zeros((0, 2)), region=p.region)
+            pos = free_positions(n, self.rng_place, self.geometry, self.model.radius, *self._occupied(),
+                                 region=p.region)
         if p.headings:
             head = np.resize(np.asarray(p.headings, dtype=float), n)
         else:
             head = self.rng_place.uniform(-math.pi, math.pi, n)
         self._append_robots(pos, head)
+
+    def _occupied(self) -> tuple[np.ndarray, np.ndarray]:
+        """Centres and radii of the bodies a new robot must not overlap: robots and movable objects."""
+        obj_pos, _ = self.physics.object_state()
+        obj_r = np.array([o.radius or max(o.size or (0.2, 0.2)) * 0.71 for o in self.world.objects])
+        return (np.vstack([self.swarm.pos, obj_pos.reshape(-1, 2)]),
+                np.concatenate([np.full(self.swarm.n, self.model.radius), obj_r]))
 
     def _append_robots(self, pos: np.ndarray, head: np.ndarray) -> np.ndarray:
         n_before = self.swarm.n
@@ -164,7 +171,7 @@ class Simulation:
             if cmd.positions:
                 pos = np.asarray(cmd.positions[:k], dtype=float).reshape(-1, 2)
             else:
-                pos = free_positions(k, self.rng_place, self.geometry, self.model.radius, self.swarm.pos)
+                pos = free_positions(k, self.rng_place, self.geometry, self.model.radius, *self._occupied())
             if cmd.headings:
                 head = np.resize(np.asarray(cmd.headings, dtype=float), len(pos))
             else:

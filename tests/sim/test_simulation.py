@@ -129,3 +129,14 @@ def test_random_placement_is_inside_and_apart():
     assert np.all(np.hypot(pos[:, 0], pos[:, 1]) > 0.2 + sim.model.radius)
     assert np.all(np.abs(pos) < 0.5)
     assert not math.isnan(pos.sum())
+
+
+def test_random_placement_keeps_clear_of_movable_objects():
+    from app.sim.spec import WorldSpec
+
+    spec = WorldSpec.model_validate({
+        "arena": {"width": 0.6, "height": 0.6}, "robots": 40,
+        "objects": [{"kind": "puck", "center": (0.0, 0.0), "radius": 0.1}],
+    })
+    sim = Simulation(spec, ConstantWheels(), WheelsParams(), seed=1, dt=0.1)
+    assert np.all(np.hypot(*sim.swarm.pos.T) >= 0.1 + sim.model.radius)
