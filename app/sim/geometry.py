@@ -85,6 +85,21 @@ class StaticGeometry:
         The arena is convex, so its own walls never stand between two robots."""
         return self.segments[self.active & (self.owner >= 0)]
 
+    def cast(self, origins: np.ndarray, dirs: np.ndarray, max_len: float) -> np.ndarray:
+        """Distance along each ray to the nearest active surface (``inf`` beyond
+        ``max_len``). A square-cornered arena is a box: its walls are hit
+        analytically, and only obstacles and barriers are ray-cast."""
+        if self.corner_radius > 0:
+            return ray_cast(origins, dirs, self.sensed, max_len)
+        hw, hh = self.half_size
+        with np.errstate(divide="ignore"):
+            tx = (np.copysign(hw, dirs[:, 0]) - origins[:, 0]) / dirs[:, 0]
+            ty = (np.copysign(hh, dirs[:, 1]) - origins[:, 1]) / dirs[:, 1]
+        t = np.minimum(np.abs(tx), np.abs(ty))  # inside the box both are >= 0 (-0 for a zero component)
+        t[t > max_len] = np.inf
+        inner = self.occluders
+        return np.minimum(t, ray_cast(origins, dirs, inner, max_len)) if len(inner) else t
+
     def near_surface(self, pos: np.ndarray, reach: float) -> np.ndarray:
         """Robots (N,) bool that may be within ``reach`` of an active surface:
         a cheap box test for the arena walls, bounding boxes then exact

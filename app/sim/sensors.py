@@ -15,7 +15,7 @@ from functools import lru_cache
 import numpy as np
 from scipy.spatial import cKDTree
 
-from app.sim.geometry import StaticGeometry, ray_cast, segments_cross, zone_contains
+from app.sim.geometry import StaticGeometry, segments_cross, zone_contains
 from app.sim.models import RobotModel
 from app.sim.pair_index import PairIndex
 from app.sim.spec import Zone
@@ -182,15 +182,13 @@ def ir_proximity(pos: np.ndarray, heading: np.ndarray, sensing: np.ndarray, mode
             np.maximum.at(total.reshape(-1), ii[k] * s + sensor, value)
 
     # Static surfaces: one ray per sensor, only for robots near a surface.
-    segs = geometry.sensed
-    if len(segs):
-        near = np.flatnonzero(geometry.near_surface(pos, r + model.ir_range))
-        if len(near):
-            a = (heading[near, None] + np.asarray(model.ir_angles)[None, :]).ravel()
-            dirs = np.stack([np.cos(a), np.sin(a)], axis=1)
-            origins = np.repeat(pos[near], s, axis=0)
-            t = ray_cast(origins, dirs, segs, r + model.ir_range).reshape(len(near), s)
-            total[near] = np.maximum(total[near], response(t - r, model))
+    near = np.flatnonzero(geometry.near_surface(pos, r + model.ir_range))
+    if len(near):
+        a = (heading[near, None] + np.asarray(model.ir_angles)[None, :]).ravel()
+        dirs = np.stack([np.cos(a), np.sin(a)], axis=1)
+        origins = np.repeat(pos[near], s, axis=0)
+        t = geometry.cast(origins, dirs, r + model.ir_range).reshape(len(near), s)
+        total[near] = np.maximum(total[near], response(t - r, model))
 
     total += rng.uniform(-model.ir_noise, model.ir_noise, size=(n, s))
     np.clip(total, 0.0, 1.0, out=total)

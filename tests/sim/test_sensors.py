@@ -127,3 +127,16 @@ def test_puck_in_front_is_an_obstacle_but_not_a_robot():
     obs = sim.observe()
     assert int(np.argmax(obs.ir[0])) == 0 and obs.ir[0, 0] > 0.2
     assert obs.ir_robot[0].max() == 0
+
+
+def test_box_arena_cast_matches_segment_ray_cast():
+    from app.sim.geometry import ray_cast
+
+    spec = world([(0.0, 0.0)], obstacles=[{"kind": "cylinder", "center": (0.5, 0.5), "radius": 0.1}])
+    geom = build_static_geometry(spec, (1.0, 1.0))
+    rng = np.random.default_rng(3)
+    origins = rng.uniform(-0.99, 0.99, (500, 2))
+    a = rng.uniform(-math.pi, math.pi, 500)
+    a[:4] = [0.0, math.pi / 2, math.pi, -math.pi / 2]  # axis-aligned rays
+    dirs = np.stack([np.cos(a), np.sin(a)], axis=1)
+    np.testing.assert_allclose(geom.cast(origins, dirs, 0.3), ray_cast(origins, dirs, geom.sensed, 0.3), atol=1e-9)
