@@ -4,7 +4,8 @@ floor measured in the same run.
 
 The floor is the same bodies and joints (a PhysicsWorld built from the
 warmed-up swarm's poses) stepped with batch I/O, with no sensing and no
-behaviour. Physics slows as a swarm ages and robots jam, so every figure is
+behaviour; the two are timed in alternating rounds and the medians compared,
+so a change in machine load falls on both. Physics slows as a swarm ages and robots jam, so every figure is
 taken at steady state, after the same warm-up of simulated time.
 
     .venv/bin/python bench/sim_speed.py [--sizes 20,100,1000,10000] [--warmup-s 60]
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import time
 
 import numpy as np
@@ -22,29 +24,42 @@ from app.presets import build_simulation, load_preset
 from app.sim.physics import PhysicsWorld
 
 
-def measure(sim, min_time: float, min_steps: int) -> tuple[int, float]:
-    sim.timings.__init__()
-    steps, t0 = 0, time.perf_counter()
-    while steps < min_steps or time.perf_counter() - t0 < min_time:
-        sim.step()
-        steps += 1
-    return steps, time.perf_counter() - t0
+def timed_steps(step, steps: int) -> float:
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        step()
+    return (time.perf_counter() - t0) / steps
 
 
-def floor(sim, steps: int) -> float:
-    """Seconds per step of the raw-pymunk floor for this swarm."""
+def floor_world(sim) -> tuple[PhysicsWorld, np.ndarray, np.ndarray]:
+    """The raw-pymunk floor for this swarm: the same bodies and joints, built
+    from the warmed-up poses, driven at full speed with fixed random turns."""
     world = PhysicsWorld(sim.world, sim.half_size, sim.model, sim.dt, sim.substeps)
     world.add_robots(sim.swarm.pos, sim.swarm.heading)
     world.robot_state()
     rng = np.random.default_rng(0)
     forward = np.full(sim.swarm.n, sim.model.max_speed)
     turn = rng.uniform(-0.5, 0.5, sim.swarm.n) * sim.model.max_turn_rate
-    world.step(forward, turn)
-    t0 = time.perf_counter()
-    for _ in range(steps):
+    return world, forward, turn
+
+
+def side_by_side(sim, min_time: float, rounds: int = 3) -> tuple[float, float]:
+    """Seconds per step of the full simulation and of its floor, timed in
+    alternating rounds (so a change in machine load hits both), medians."""
+    world, forward, turn = floor_world(sim)
+
+    def floor_step() -> None:
         world.step(forward, turn)
         world.robot_state()
-    return (time.perf_counter() - t0) / steps
+
+    probe = timed_steps(sim.step, 3)
+    steps = max(10, int(min_time / rounds / probe))
+    sim.timings.__init__()
+    full, floor = [], []
+    for _ in range(rounds):
+        full.append(timed_steps(sim.step, steps))
+        floor.append(timed_steps(floor_step, steps))
+    return statistics.median(full), statistics.median(floor)
 
 
 def main() -> None:
@@ -68,9 +83,7 @@ def main() -> None:
             sim = build_simulation(preset, robots=n, seed=1)
             for _ in range(round(args.warmup_s / sim.dt)):
                 sim.step()
-            steps, wall = measure(sim, args.min_time, 20)
-            per_step = wall / steps
-            floor_step = floor(sim, max(20, min(steps, 2000)))
+            per_step, floor_step = side_by_side(sim, args.min_time)
             split = sim.timings.split()
             row = {"behaviour": behaviour, "robots": n, "steps_per_s": 1 / per_step,
                    "real_time_factor": sim.dt / per_step, "floor_steps_per_s": 1 / floor_step,
