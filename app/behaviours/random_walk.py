@@ -64,11 +64,10 @@ class RandomWalk(BaseBehaviour):
         right = np.where(turning, v * mem.turn_dir, v)
         mem.turn_left[turning] -= 1
 
-        o_vec = vector_sum(obs.ir, np.asarray(m.ir_angles))
         avoid = obs.ir.max(axis=1, initial=0.0) > params.avoid_threshold
         mem.avoiding = avoid
         if avoid.any():
-            al, ar = steer(-o_vec[avoid], v)
+            al, ar = steer(-vector_sum(obs.ir[avoid], np.asarray(m.ir_angles)), v)
             left[avoid], right[avoid] = al, ar
         led = np.where(avoid[:, None], np.asarray(YELLOW, np.uint8), np.asarray(GREEN, np.uint8))
         return Command(left=left, right=right, led=led)

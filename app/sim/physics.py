@@ -117,12 +117,12 @@ class PhysicsWorld:
 
     def _add_object(self, obj: MovableObject) -> None:
         if obj.kind == "puck":
-            radius = obj.radius or 0.02
+            radius = obj.puck_radius
             body = pymunk.Body(obj.mass, pymunk.moment_for_circle(obj.mass, 0, radius))
             shape: pymunk.Shape = pymunk.Circle(body, radius)
             lever = radius / 2
         else:
-            w, h = obj.size or (0.2, 0.2)
+            w, h = obj.box_size
             body = pymunk.Body(obj.mass, pymunk.moment_for_box(obj.mass, (w, h)))
             shape = pymunk.Poly.create_box(body, (w, h))
             lever = math.hypot(w, h) / 4

@@ -61,14 +61,7 @@ def _directed(pos: np.ndarray, pairs: np.ndarray) -> Pairs:
 def close_pairs(pos: np.ndarray, mask: np.ndarray, radius: float, index: PairIndex | None = None) -> np.ndarray:
     """Unordered pairs (P, 2) of row indices among ``mask`` within ``radius``
     (from the run's cached ``index`` when given, else a fresh tree)."""
-    if index is not None:
-        return index.pairs(pos, radius, mask)
-    rows = np.flatnonzero(mask)
-    if len(rows) < 2 or radius <= 0:
-        return np.zeros((0, 2), dtype=np.intp)
-    tree = cKDTree(pos[rows], balanced_tree=False, compact_nodes=False)  # faster to build, as fast to query
-    pairs = tree.query_pairs(radius, output_type="ndarray")
-    return rows[pairs] if len(pairs) else np.zeros((0, 2), dtype=np.intp)
+    return (index or PairIndex(skin=0.0)).pairs(pos, radius, mask)
 
 
 def neighbour_pairs(pos: np.ndarray, mask: np.ndarray, radius: float,

@@ -87,7 +87,7 @@ class Simulation:
         self.pair_index = PairIndex()
         # pucks are round: IR sees them like robots (boxes are left to the box-pushing issue)
         self._puck_rows = np.array([k for k, o in enumerate(world.objects) if o.kind == "puck"], dtype=np.intp)
-        self._puck_radii = np.array([world.objects[k].radius or 0.02 for k in self._puck_rows])
+        self._puck_radii = np.array([world.objects[k].puck_radius for k in self._puck_rows])
         self.step_count = 0
         self.timings = Timings()
         self.command_log: list[dict[str, Any]] = []
@@ -116,7 +116,7 @@ class Simulation:
     def _occupied(self) -> tuple[np.ndarray, np.ndarray]:
         """Centres and radii of the bodies a new robot must not overlap: robots and movable objects."""
         obj_pos, _ = self.physics.object_state()
-        obj_r = np.array([o.radius or max(o.size or (0.2, 0.2)) * 0.71 for o in self.world.objects])
+        obj_r = np.array([o.bounding_radius for o in self.world.objects])
         return (np.vstack([self.swarm.pos, obj_pos.reshape(-1, 2)]),
                 np.concatenate([np.full(self.swarm.n, self.model.radius), obj_r]))
 

@@ -117,6 +117,19 @@ class MovableObject(_Strict):
     mass: Annotated[float, Field(gt=0, le=1000)] = 0.05
     colour: Annotated[int, Field(ge=0, le=15)] = 0
 
+    @property
+    def puck_radius(self) -> float:
+        return self.radius or 0.02
+
+    @property
+    def box_size(self) -> tuple[float, float]:
+        return self.size or (0.2, 0.2)
+
+    @property
+    def bounding_radius(self) -> float:
+        """Radius of the smallest circle around the object."""
+        return self.puck_radius if self.kind == "puck" else math.hypot(*self.box_size) / 2
+
 
 class Placement(_Strict):
     """How robots are placed at the start: uniformly at random free places in
