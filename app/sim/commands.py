@@ -22,6 +22,14 @@ class KillRobots:
 
 
 @dataclass(frozen=True)
+class RemoveRobots:
+    """Take robots out of the arena altogether (their ids are never reused)."""
+
+    robot_ids: list[int]
+    kind: str = "remove_robots"
+
+
+@dataclass(frozen=True)
 class AddRobots:
     count: int
     positions: list[tuple[float, float]] = field(default_factory=list)
@@ -35,7 +43,7 @@ class RemoveBarrier:
     kind: str = "remove_barrier"
 
 
-Command = SetParams | KillRobots | AddRobots | RemoveBarrier
+Command = SetParams | KillRobots | RemoveRobots | AddRobots | RemoveBarrier
 
 
 def describe(cmd: Command) -> dict[str, Any]:

@@ -70,6 +70,13 @@ class BehaviourMemory:
             if isinstance(mine, np.ndarray) and mine.ndim >= 1 and mine.shape[0] == n_before:
                 setattr(self, f.name, np.concatenate([mine, getattr(other, f.name)]))
 
+    def keep(self, rows: np.ndarray, n_before: int) -> None:
+        """Keep only ``rows`` (robots removed from the arena drop their state)."""
+        for f in fields(self):  # type: ignore[arg-type]
+            mine = getattr(self, f.name)
+            if isinstance(mine, np.ndarray) and mine.ndim >= 1 and mine.shape[0] == n_before:
+                setattr(self, f.name, mine[rows])
+
 
 class Behaviour(Protocol):
     NAME: ClassVar[str]

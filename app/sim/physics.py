@@ -158,6 +158,18 @@ class PhysicsWorld:
             self._robot_bodies.append(body)
         self._layout_dirty = True
 
+    def remove_robots(self, rows: np.ndarray) -> None:
+        """Take the robots at ``rows`` out of the space, with their control bodies and joints."""
+        drop = set(np.asarray(rows).tolist())
+        items: set[pymunk.Body | pymunk.Shape | pymunk.Constraint] = set()
+        for r in drop:
+            for b in (self._robot_bodies[r], self._control_bodies[r]):
+                items.update(b.shapes, b.constraints, (b,))
+        self.space.remove(*items)
+        self._robot_bodies = [b for k, b in enumerate(self._robot_bodies) if k not in drop]
+        self._control_bodies = [b for k, b in enumerate(self._control_bodies) if k not in drop]
+        self._layout_dirty = True
+
     def remove_barrier(self, barrier_id: str) -> None:
         shape = self.barrier_shapes.pop(barrier_id)
         self.space.remove(shape)

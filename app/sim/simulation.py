@@ -18,7 +18,8 @@ from pydantic import BaseModel
 
 import app
 from app.sim import sensors
-from app.sim.commands import AddRobots, Command, KillRobots, RemoveBarrier, SetParams, describe
+from app.sim.commands import AddRobots, Command, KillRobots, RemoveBarrier, RemoveRobots, SetParams, describe
+from app.sim.fields import DensityGrid
 from app.sim.geometry import build_static_geometry
 from app.sim.interface import Behaviour, Observation
 from app.sim.models import get_model
@@ -85,6 +86,7 @@ class Simulation:
         self.barriers = [b.id for b in world.barriers]
         self.swarm = Swarm()
         self.pair_index = PairIndex()
+        self.density = DensityGrid(self.half_size)
         # pucks are round: IR sees them like robots (boxes are left to the box-pushing issue)
         self._puck_rows = np.array([k for k, o in enumerate(world.objects) if o.kind == "puck"], dtype=np.intp)
         self._puck_radii = np.array([world.objects[k].puck_radius for k in self._puck_rows])
@@ -147,16 +149,34 @@ class Simulation:
 
     def submit(self, cmd: Command) -> None:
         """Queue a live change; it is checked now and applied before the next step."""
+        self.check(cmd)
+        self._queue.append(cmd)
+
+    def apply_now(self, cmd: Command) -> dict[str, Any]:
+        """Check and apply a live change at once (the caller is between steps);
+        returns its command-log entry (for AddRobots, with the new ids)."""
+        self.check(cmd)
+        return self._apply(cmd)
+
+    def check(self, cmd: Command) -> None:
+        """Raise KeyError (unknown id or name) or ValueError / ValidationError (bad value)."""
         if isinstance(cmd, SetParams):
             self.validate_params(cmd.values)
-        elif isinstance(cmd, KillRobots):
+        elif isinstance(cmd, KillRobots | RemoveRobots):
             self.swarm.rows_of(cmd.robot_ids)
         elif isinstance(cmd, AddRobots):
             if cmd.count < 1 or self.swarm.n + cmd.count > MAX_ROBOTS:
                 raise ValueError(f"count must be between 1 and {MAX_ROBOTS - self.swarm.n}")
+            if cmd.positions:
+                p = np.asarray(cmd.positions, dtype=float).reshape(-1, 2)
+                hw, hh = self.half_size
+                r = self.model.radius
+                if len(p) != cmd.count:
+                    raise ValueError(f"positions: {len(p)} given for count {cmd.count}")
+                if not np.all(np.isfinite(p)) or np.any(np.abs(p) > [hw - r, hh - r]):
+                    raise ValueError(f"positions: outside the arena (|x| <= {hw - r:.3f}, |y| <= {hh - r:.3f} m)")
         elif isinstance(cmd, RemoveBarrier) and cmd.barrier_id not in self.barriers:
             raise KeyError(f"unknown barrier {cmd.barrier_id!r}")
-        self._queue.append(cmd)
 
     def _apply(self, cmd: Command) -> dict[str, Any]:
         entry = {"step": self.step_count, **describe(cmd)}
@@ -166,6 +186,19 @@ class Simulation:
             rows = self.swarm.rows_of(cmd.robot_ids)
             self.swarm.alive[rows] = False
             self.swarm.led[rows] = 0
+        elif isinstance(cmd, RemoveRobots):
+            # ids queued twice, or removed since, are skipped rather than failing the step
+            known = set(self.swarm.ids.tolist())
+            present = sorted({i for i in cmd.robot_ids if i in known})
+            if present:
+                n_before = self.swarm.n
+                gone = self.swarm.rows_of(present)
+                keep = np.setdiff1d(np.arange(n_before), gone)
+                self.swarm.keep(keep)
+                self.physics.remove_robots(gone)
+                self.mem.keep(keep, n_before)
+                self.pair_index = PairIndex(self.pair_index.skin)  # rows moved: the cache is stale
+            entry["removed"] = present
         elif isinstance(cmd, AddRobots):
             k = cmd.count
             if cmd.positions:
@@ -225,6 +258,7 @@ class Simulation:
         sw.pos, sw.heading = self.physics.robot_state()
         t4 = time.perf_counter()
         sw.travelled += sensors.norm(sw.pos - before)
+        self.density.add(sw.pos[sw.alive])
         if cmd.led is not None:
             sw.led = np.where(sw.alive[:, None], cmd.led, 0).astype(np.uint8)
         self.step_count += 1
@@ -250,6 +284,10 @@ class Simulation:
     def metrics(self) -> dict[str, float]:
         return {"robots_alive": float(self.swarm.n_alive),
                 **self.behaviour.metrics(self, self.mem, self.params)}
+
+    def fields(self) -> dict[str, np.ndarray]:
+        """Every field of this run: the core's robot density and the behaviour's own."""
+        return {"robot_density": self.density.grid(), **self.behaviour.fields(self, self.mem, self.params)}
 
     def metadata(self) -> dict[str, Any]:
         return {

@@ -42,6 +42,11 @@ class Swarm:
         self.travelled = np.concatenate([self.travelled, np.zeros(k)])
         return new_ids
 
+    def keep(self, rows: np.ndarray) -> None:
+        """Keep only ``rows``, in order (ids stay sorted, so ``rows_of`` still works)."""
+        for name in ("ids", "pos", "heading", "alive", "led", "energy", "carrying", "travelled"):
+            setattr(self, name, getattr(self, name)[rows])
+
     def rows_of(self, robot_ids: np.ndarray | list[int]) -> np.ndarray:
         """Row indices of the given ids; raises KeyError naming an unknown id."""
         ids = np.asarray(robot_ids, dtype=np.int64)

@@ -1,0 +1,65 @@
+"""The FastAPI application: routers under /api/v1, lab errors as HTTP answers,
+and (when a viewer hub is given) the viewer pages relayed on the same port."""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+
+from fastapi import APIRouter, FastAPI, Request
+from fastapi.responses import JSONResponse
+
+import app as app_pkg
+from app.api.deps import Manager
+from app.api.routers import behaviours, presets, sessions
+from app.api.schemas import Health
+from app.live.errors import Invalid, LabError
+from app.live.manager import SessionManager
+from app.settings import Settings
+
+
+def lab_error_response(_: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, LabError)
+    if isinstance(exc, Invalid):  # the shape FastAPI gives its own 422s: the field is in loc
+        body = {"detail": [{"loc": list(exc.loc), "msg": exc.message, "type": "value_error"}]}
+    else:
+        body = {"detail": exc.message}
+    return JSONResponse(body, status_code=exc.status)
+
+
+def create_app(settings: Settings | None = None, manager: SessionManager | None = None,
+               viewer_hub: object | None = None) -> FastAPI:
+    settings = settings or Settings()
+    manager = manager or SessionManager(settings)
+
+    @asynccontextmanager
+    async def lifespan(_: FastAPI) -> AsyncIterator[None]:
+        yield
+        manager.close()
+
+    api = FastAPI(title="Swarm Lab", version=app_pkg.__version__, lifespan=lifespan,
+                  description="Live swarm-robotics simulations: sessions, presets, behaviours, metrics.")
+    api.state.settings = settings
+    api.state.manager = manager
+    api.add_exception_handler(LabError, lab_error_response)
+
+    v1 = APIRouter(prefix="/api/v1")
+
+    @v1.get("/healthz", response_model=Health, tags=["health"])
+    def healthz(m: Manager) -> dict[str, object]:
+        return {"status": "ok", "version": app_pkg.__version__, "sessions": len(m.list())}
+
+    v1.include_router(behaviours.router)
+    v1.include_router(presets.router)
+    v1.include_router(sessions.router)
+    api.include_router(v1)
+
+    @api.get("/healthz", response_model=Health, include_in_schema=False)
+    def healthz_root(m: Manager) -> dict[str, object]:
+        return healthz(m)
+
+    if viewer_hub is not None:
+        from app.api.viewer_relay import viewer_router
+
+        api.include_router(viewer_router(viewer_hub, manager))
+    return api

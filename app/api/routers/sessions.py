@@ -1,0 +1,174 @@
+"""Live sessions: create, read, control, change while running, export."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Body, Query, Response, status
+
+from app.api.deps import Manager, SessionDep
+from app.api.schemas import (
+    ErrorPublic,
+    FieldPublic,
+    MetricsSeries,
+    ObjectPublic,
+    PresetLoad,
+    RobotKilled,
+    RobotsAdd,
+    RobotsAdded,
+    SessionCreate,
+    SessionPublic,
+    SnapshotPublic,
+    SpeedRequest,
+    StepRequest,
+)
+from app.live.errors import Invalid
+from app.live.manager import find_preset
+from app.live.session import RunSpec, Session
+
+router = APIRouter(prefix="/sessions", tags=["sessions"])
+
+NOT_FOUND = {404: {"model": ErrorPublic, "description": "unknown session (or robot, barrier, field)"}}
+
+
+def public(session: Session) -> dict[str, Any]:
+    info = session.info()
+    info["speed"] = "max" if info["speed"] is None else info["speed"]
+    info["viewer_url"] = f"/viewer/{session.id}/"
+    return info
+
+
+@router.post("", response_model=SessionPublic, status_code=status.HTTP_201_CREATED,
+             responses={404: {"model": ErrorPublic}, 429: {"model": ErrorPublic, "description": "max_sessions"}})
+def create_session(body: SessionCreate, manager: Manager) -> dict[str, Any]:
+    session = manager.create(body.preset, seed=body.seed, params=body.params, robots=body.robots,
+                             speed=body.speed, running=body.running)
+    return public(session)
+
+
+@router.get("", response_model=list[SessionPublic])
+def list_sessions(manager: Manager) -> list[dict[str, Any]]:
+    return [public(s) for s in manager.list()]
+
+
+@router.get("/{session_id}", response_model=SessionPublic, responses=NOT_FOUND)
+def get_session(session: SessionDep) -> dict[str, Any]:
+    return public(session)
+
+
+@router.delete("/{session_id}", status_code=status.HTTP_204_NO_CONTENT, responses=NOT_FOUND)
+def delete_session(session_id: str, manager: Manager) -> Response:
+    manager.delete(session_id)
+    return Response(status_code=status.HTTP_204_NO_CONTENT)
+
+
+@router.post("/{session_id}/pause", response_model=SessionPublic, responses=NOT_FOUND)
+def pause(session: SessionDep) -> dict[str, Any]:
+    session.pause()
+    return public(session)
+
+
+@router.post("/{session_id}/resume", response_model=SessionPublic, responses={**NOT_FOUND, 409: {"model": ErrorPublic}})
+def resume(session: SessionDep) -> dict[str, Any]:
+    session.resume()
+    return public(session)
+
+
+@router.post("/{session_id}/step", response_model=SessionPublic, responses={**NOT_FOUND, 409: {"model": ErrorPublic}})
+def step(session: SessionDep, manager: Manager, body: StepRequest | None = None) -> dict[str, Any]:
+    n = (body or StepRequest()).n
+    limit = manager.settings.max_steps_per_call
+    if n > limit:
+        raise Invalid(f"n: {n} is above the limit max_steps_per_call={limit}", ("body", "n"))
+    session.step(n)
+    return public(session)
+
+
+@router.post("/{session_id}/reset", response_model=SessionPublic, responses=NOT_FOUND)
+def reset(session: SessionDep) -> dict[str, Any]:
+    session.reset()
+    return public(session)
+
+
+@router.put("/{session_id}/speed", response_model=SessionPublic, responses=NOT_FOUND)
+def set_speed(body: SpeedRequest, session: SessionDep, manager: Manager) -> dict[str, Any]:
+    session.set_speed(manager.check_speed(body.speed))
+    return public(session)
+
+
+@router.patch("/{session_id}/params", response_model=SessionPublic, responses=NOT_FOUND)
+def patch_params(session: SessionDep,
+                 values: Annotated[dict[str, Any], Body(description="parameter name -> new value",
+                                                        examples=[{"p_leave": 0.001}])]) -> dict[str, Any]:
+    session.set_params(values)
+    return public(session)
+
+
+@router.post("/{session_id}/robots", response_model=RobotsAdded, status_code=status.HTTP_201_CREATED,
+             responses=NOT_FOUND)
+def add_robots(body: RobotsAdd, session: SessionDep) -> dict[str, Any]:
+    if body.positions and len(body.positions) != body.count:
+        raise Invalid(f"positions: {len(body.positions)} given for count {body.count}", ("body", "positions"))
+    return {"ids": session.add_robots(body.count, body.positions, body.headings)}
+
+
+@router.delete("/{session_id}/robots/{robot_id}", response_model=RobotKilled, responses=NOT_FOUND)
+def kill_robot(robot_id: int, session: SessionDep,
+               remove: Annotated[bool, Query(description="take it out of the arena, not just power it down")] = False,
+               ) -> dict[str, Any]:
+    session.kill_robot(robot_id, remove)
+    return {"robot_id": robot_id, "removed": remove}
+
+
+@router.delete("/{session_id}/barriers/{barrier_id}", response_model=SessionPublic,
+               responses={**NOT_FOUND, 409: {"model": ErrorPublic, "description": "already removed"}})
+def remove_barrier(barrier_id: str, session: SessionDep) -> dict[str, Any]:
+    session.remove_barrier(barrier_id)
+    return public(session)
+
+
+@router.post("/{session_id}/preset", response_model=SessionPublic, responses=NOT_FOUND)
+def load_preset(body: PresetLoad, session: SessionDep) -> dict[str, Any]:
+    preset = find_preset(body.preset)
+    session.load(RunSpec(preset=preset, seed=preset.seed if body.seed is None else body.seed,
+                         params=dict(body.params), robots=body.robots))
+    return public(session)
+
+
+@router.get("/{session_id}/metrics", response_model=MetricsSeries, responses=NOT_FOUND)
+def metrics(session: SessionDep) -> dict[str, Any]:
+    series = session.metrics_series()
+    return {"names": [k for k in series if k not in ("step", "time_s")], "series": series}
+
+
+@router.get("/{session_id}/metrics.csv", response_class=Response, responses={
+    **NOT_FOUND, 200: {"content": {"text/csv": {}}, "description": "step,time_s,<metrics> as a download"}})
+def metrics_csv(session: SessionDep) -> Response:
+    text, name = session.metrics_csv()
+    return Response(text, media_type="text/csv", headers={"Content-Disposition": f'attachment; filename="{name}"'})
+
+
+@router.get("/{session_id}/snapshot", response_model=SnapshotPublic, responses=NOT_FOUND)
+def snapshot(session: SessionDep) -> dict[str, Any]:
+    s = session.snapshot()
+    return {
+        "step": s.step, "time": s.time, "generation": s.generation, "status": s.status,
+        "ids": s.ids.tolist(), "x": s.pos[:, 0].tolist(), "y": s.pos[:, 1].tolist(),
+        "heading": s.heading.tolist(), "alive": s.alive.tolist(), "led": s.led.tolist(),
+        "state": None if s.state is None else s.state.astype(int).tolist(),
+        "objects": [ObjectPublic(kind=k, x=float(p[0]), y=float(p[1]), angle=float(a))
+                    for k, p, a in zip(s.object_kinds, s.object_pos, s.object_angle, strict=True)],
+        "barriers": list(s.barriers),
+    }
+
+
+@router.get("/{session_id}/fields", response_model=list[str], responses=NOT_FOUND)
+def field_names(session: SessionDep) -> list[str]:
+    return session.field_names()
+
+
+@router.get("/{session_id}/fields/{name}", response_model=FieldPublic, responses=NOT_FOUND)
+def field(name: str, session: SessionDep) -> dict[str, Any]:
+    grid, (hw, hh) = session.field(name)
+    return {"name": name, "ny": grid.shape[0], "nx": grid.shape[1], "extent": (-hw, hw, -hh, hh),
+            "values": grid.tolist()}

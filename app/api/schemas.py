@@ -1,0 +1,158 @@
+"""Request and response models of the API, one family per resource. They are
+the OpenAPI contract; limits that come from Settings are checked in the
+session layer and answered with 422 naming the field and the limit."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+Speed = Annotated[float, Field(gt=0, allow_inf_nan=False)] | Literal["max"]
+Seed = Annotated[int, Field(ge=0, lt=2**63)]
+
+
+class _Request(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class ErrorPublic(BaseModel):
+    detail: str
+
+
+class Health(BaseModel):
+    status: Literal["ok"]
+    version: str
+    sessions: int
+
+
+class BehaviourSummary(BaseModel):
+    name: str
+    description: str
+    sensors: list[str]
+    metrics: list[str]
+
+
+class BehaviourDetail(BehaviourSummary):
+    params_schema: dict[str, Any] = Field(description="JSON schema of the behaviour's Params")
+    defaults: dict[str, Any]
+
+
+class PresetSummary(BaseModel):
+    id: str
+    version: int
+    behaviour: str
+    description: str
+    reference: str
+    robot_model: str
+    robots: int
+    steps: int
+    dt: float
+
+
+class PresetDetail(PresetSummary):
+    seed: int
+    substeps: int
+    metrics_every: int
+    world: dict[str, Any]
+    params: dict[str, Any] = Field(description="the preset's params, defaults resolved")
+    events: list[dict[str, Any]]
+    expect: dict[str, Any] | None
+
+
+class SessionCreate(_Request):
+    preset: str = Field(description="preset id (GET /presets)")
+    seed: Seed | None = Field(None, description="defaults to the preset's seed")
+    params: dict[str, Any] = Field(default_factory=dict, description="overrides of the behaviour's params")
+    robots: Annotated[int, Field(ge=0)] | None = Field(None, description="robot count instead of the preset's")
+    speed: Speed | None = Field(None, description='x real time, or "max"; defaults to the setting default_speed')
+    running: bool = Field(True, description="start running at once (false: created paused)")
+
+
+class PresetLoad(_Request):
+    preset: str
+    seed: Seed | None = None
+    params: dict[str, Any] = Field(default_factory=dict)
+    robots: Annotated[int, Field(ge=0)] | None = None
+
+
+class SessionPublic(BaseModel):
+    id: str
+    preset: str
+    behaviour: str
+    seed: int
+    status: Literal["running", "paused", "finished", "failed"]
+    running: bool
+    error: str | None
+    step: int
+    sim_time: float = Field(description="simulated seconds")
+    speed: float | Literal["max"]
+    steps_per_second: float
+    robots_alive: int
+    robots_dead: int
+    params: dict[str, Any]
+    barriers: list[str] = Field(description="barriers still standing")
+    barriers_removed: list[str]
+    created: str
+    generation: int = Field(description="changes on reset and preset load")
+    viewer_url: str = Field(description="the session's viewer page on this server")
+
+
+class StepRequest(_Request):
+    n: Annotated[int, Field(ge=1)] = Field(1, description="steps to run now (limit: max_steps_per_call)")
+
+
+class SpeedRequest(_Request):
+    speed: Speed
+
+
+class RobotsAdd(_Request):
+    count: Annotated[int, Field(ge=1)] = 1
+    positions: list[tuple[float, float]] = Field(default_factory=list,
+                                                 description="one (x, y) in metres per robot; empty: random free places")
+    headings: list[float] = Field(default_factory=list, description="radians; empty: random")
+
+
+class RobotsAdded(BaseModel):
+    ids: list[int]
+
+
+class RobotKilled(BaseModel):
+    robot_id: int
+    removed: bool
+
+
+class MetricsSeries(BaseModel):
+    names: list[str]
+    series: dict[str, list[float]] = Field(description="step, time_s and each metric, one list per column")
+
+
+class ObjectPublic(BaseModel):
+    kind: str
+    x: float
+    y: float
+    angle: float
+
+
+class SnapshotPublic(BaseModel):
+    step: int
+    time: float
+    generation: int
+    status: str
+    ids: list[int]
+    x: list[float]
+    y: list[float]
+    heading: list[float]
+    alive: list[bool]
+    led: list[tuple[int, int, int]]
+    state: list[int] | None
+    objects: list[ObjectPublic]
+    barriers: list[str]
+
+
+class FieldPublic(BaseModel):
+    name: str
+    nx: int
+    ny: int
+    extent: tuple[float, float, float, float] = Field(description="xmin, xmax, ymin, ymax (m)")
+    values: list[list[float]] = Field(description="values[iy][ix], row 0 at ymin")

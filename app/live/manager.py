@@ -1,0 +1,98 @@
+"""The sessions a server holds, within the limits of its Settings."""
+
+from __future__ import annotations
+
+import secrets
+import threading
+from collections.abc import Callable
+from typing import Any
+
+from app.live.errors import Invalid, NotFound, TooMany
+from app.live.session import RunSpec, Session
+from app.presets import Preset, PresetError, load_preset, preset_ids
+from app.settings import Settings
+
+Listener = Callable[[str, Session], None]  # ("created" | "deleted", session)
+
+
+def find_preset(preset_id: str) -> Preset:
+    if preset_id not in preset_ids():
+        raise NotFound(f"preset {preset_id!r} not found (GET /api/v1/presets lists them)")
+    try:
+        return load_preset(preset_id)
+    except PresetError as e:
+        raise Invalid(str(e), ("body", "preset")) from None
+
+
+class SessionManager:
+    def __init__(self, settings: Settings) -> None:
+        self.settings = settings
+        self._sessions: dict[str, Session] = {}
+        self._lock = threading.Lock()
+        self._listeners: list[Listener] = []
+
+    def subscribe(self, listener: Listener) -> None:
+        """Hear of sessions created and deleted (the viewer opens a scene per session)."""
+        self._listeners.append(listener)
+
+    def _tell(self, event: str, session: Session) -> None:
+        for listener in self._listeners:
+            listener(event, session)
+
+    def check_speed(self, speed: float | str) -> float | None:
+        """A speed factor, or "max" (as fast as it can: None inside a Session)."""
+        if speed == "max":
+            return None
+        if isinstance(speed, str) or not 0 < speed <= self.settings.max_speed:
+            raise Invalid(f"speed: must be \"max\" or a number in (0, {self.settings.max_speed}] "
+                          f"(the limit max_speed)", ("body", "speed"))
+        return float(speed)
+
+    def create(self, preset_id: str, *, seed: int | None = None, params: dict[str, Any] | None = None,
+               robots: int | None = None, speed: float | str | None = None, running: bool = True) -> Session:
+        """A new session; ``speed`` None takes the default, "max" runs flat out."""
+        preset = find_preset(preset_id)
+        factor = self.check_speed(self.settings.default_speed if speed is None else speed)
+        with self._lock:
+            if len(self._sessions) >= self.settings.max_sessions:
+                raise TooMany(f"the limit max_sessions={self.settings.max_sessions} is reached; delete one first")
+            sid = secrets.token_hex(4)
+            while sid in self._sessions:
+                sid = secrets.token_hex(4)
+            self._sessions[sid] = None  # type: ignore[assignment]  # hold the slot while building
+        try:
+            spec = RunSpec(preset=preset, seed=preset.seed if seed is None else seed, params=dict(params or {}),
+                           robots=robots)
+            session = Session(sid, spec, speed=factor, max_robots=self.settings.max_robots_per_session,
+                              running=running)
+        except BaseException:
+            with self._lock:
+                self._sessions.pop(sid, None)
+            raise
+        with self._lock:
+            self._sessions[sid] = session
+        self._tell("created", session)
+        return session
+
+    def get(self, session_id: str) -> Session:
+        session = self._sessions.get(session_id)
+        if session is None:
+            raise NotFound(f"session {session_id!r} not found")
+        return session
+
+    def list(self) -> list[Session]:
+        with self._lock:
+            return [s for s in self._sessions.values() if s is not None]
+
+    def delete(self, session_id: str) -> None:
+        with self._lock:
+            session = self._sessions.get(session_id)
+            if session is None:
+                raise NotFound(f"session {session_id!r} not found")
+            del self._sessions[session_id]
+        session.close()
+        self._tell("deleted", session)
+
+    def close(self) -> None:
+        for s in self.list():
+            self.delete(s.id)
