@@ -1,4 +1,4 @@
-"""Command line: ``swarmlab presets`` and ``swarmlab run``.
+"""Command line: ``swarmlab presets``, ``swarmlab run`` and ``swarmlab serve``.
 
 Errors in what the user typed (unknown preset, unknown parameter, bad value)
 print one line naming it and exit with code 2.
@@ -110,7 +110,38 @@ def build_parser() -> argparse.ArgumentParser:
     rn.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     rn.add_argument("--quiet", action="store_true", help="no progress bar")
     rn.set_defaults(func=cmd_run)
+    sv = sub.add_parser("serve", help="start the REST API and the browser viewer")
+    sv.add_argument("--host", help="address to listen on (default 127.0.0.1; 0.0.0.0 for a classroom network)")
+    sv.add_argument("--api-port", type=int, help="port of the API and the viewer pages (default 8000)")
+    sv.add_argument("--viewer-port", type=int, help="port of the viewer pages alone (default 8080)")
+    sv.add_argument("--preset", help="start one session of this preset at once")
+    sv.add_argument("--speed", help='speed factor of that session (x real time, or "max")')
+    sv.add_argument("--no-viewer", action="store_true", help="API only")
+    sv.set_defaults(func=cmd_serve)
     return p
+
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    from pydantic import ValidationError
+
+    from app.live.errors import LabError
+    from app.serve import serve
+    from app.settings import Settings
+
+    given = {"host": args.host, "api_port": args.api_port, "viewer_port": args.viewer_port}
+    try:
+        settings = Settings(**{k: v for k, v in given.items() if v is not None},
+                            **({"viewer": False} if args.no_viewer else {}))
+    except ValidationError as e:
+        raise CliError(str(e.errors()[0]["loc"][0]) + ": " + e.errors()[0]["msg"]) from None
+    speed: float | str | None = None
+    if args.speed is not None:
+        speed = "max" if args.speed == "max" else _parse_value(args.speed)
+    preset = args.preset or settings.default_preset
+    try:
+        return serve(settings, preset, speed)
+    except LabError as e:
+        raise CliError(e.message) from None
 
 
 

@@ -1,0 +1,73 @@
+"""``swarmlab serve``: the REST API and the viewer in one process.
+
+Two uvicorn servers share one event loop: the API's port serves /api/v1, the
+docs and the viewer pages (relayed); the viewer port serves the viewer pages
+alone, for a deployment that wants them apart. Each session's viser server
+listens on loopback only.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+from typing import Any
+
+import uvicorn
+from fastapi import FastAPI
+from fastapi.responses import RedirectResponse, Response
+
+from app.api.app import create_app
+from app.api.viewer_relay import viewer_router
+from app.live.manager import SessionManager
+from app.settings import Settings
+from app.ui.viewer import ViewerHub
+
+log = logging.getLogger("swarmlab")
+
+
+def create_viewer_app(manager: SessionManager, hub: ViewerHub) -> FastAPI:
+    app = FastAPI(title="Swarm Lab viewer", openapi_url=None, docs_url=None, redoc_url=None)
+
+    @app.get("/")
+    async def root() -> Response:
+        return RedirectResponse("/viewer/")
+
+    app.include_router(viewer_router(hub, manager))
+    return app
+
+
+def serve(settings: Settings, preset: str | None, speed: float | str | None = None) -> int:
+    manager = SessionManager(settings)
+    hub = ViewerHub(manager, settings) if settings.viewer else None
+    first = manager.create(preset, speed=speed) if preset else None
+    api = create_app(settings, manager, hub)
+
+    @api.get("/", include_in_schema=False)
+    async def root() -> Response:
+        return RedirectResponse("/viewer/" if hub is not None else "/docs")
+
+    configs: list[Any] = [uvicorn.Config(api, host=settings.host, port=settings.api_port, log_level="warning")]
+    if hub is not None and settings.viewer_port != settings.api_port:
+        configs.append(uvicorn.Config(create_viewer_app(manager, hub), host=settings.host,
+                                      port=settings.viewer_port, log_level="warning"))
+    servers = [uvicorn.Server(c) for c in configs]
+    shown = "localhost" if settings.host in ("0.0.0.0", "127.0.0.1") else settings.host
+    base = f"http://{shown}:{settings.api_port}"
+    print(f"Swarm Lab API:    {base}/api/v1   (docs: {base}/docs)", flush=True)
+    if hub is not None:
+        where = f"/viewer/{first.id}/" if first else "/viewer/"
+        print(f"Swarm Lab viewer: {base}{where}" + (
+            f"   (also http://{shown}:{settings.viewer_port}{where})" if len(servers) > 1 else ""), flush=True)
+
+    async def run_all() -> None:
+        await asyncio.gather(*(s.serve() for s in servers))
+
+    try:
+        asyncio.run(run_all())
+    except KeyboardInterrupt:
+        pass
+    finally:
+        if hub is not None:
+            hub.close()
+        manager.close()
+    return 0

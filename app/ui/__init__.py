@@ -1,0 +1,1 @@
+"""The browser 3D viewer (viser): one scene per live session."""
