@@ -24,7 +24,7 @@ class Settings(BaseSettings):
     max_speed: Annotated[float, Field(gt=0, description="largest speed factor (x real time)")] = 1000.0
     default_speed: Annotated[float, Field(gt=0)] = 1.0
 
-    viewer: bool = Field(True, description="start the viser viewer beside the API")
+    viewer: Annotated[bool, Field(description="start the viser viewer beside the API")] = True
     frame_rate: Annotated[float, Field(gt=0, le=60, description="viewer updates per second, at most")] = 30.0
     stream_budget: Annotated[int, Field(ge=10_000, description="bytes per second per browser, at most")] = 1_000_000
-    default_preset: str | None = Field(None, description="a session created at start-up (make run sets one)")
+    default_preset: Annotated[str | None, Field(description="a session created at start-up")] = None

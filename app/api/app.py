@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
+from typing import Any
 
 from fastapi import APIRouter, FastAPI, Request
 from fastapi.responses import JSONResponse
@@ -13,6 +14,7 @@ import app as app_pkg
 from app.api.deps import Manager
 from app.api.routers import behaviours, presets, sessions
 from app.api.schemas import Health
+from app.api.viewer_relay import Hub, viewer_router
 from app.live.errors import Invalid, LabError
 from app.live.manager import SessionManager
 from app.settings import Settings
@@ -20,6 +22,7 @@ from app.settings import Settings
 
 def lab_error_response(_: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, LabError)
+    body: dict[str, Any]
     if isinstance(exc, Invalid):  # the shape FastAPI gives its own 422s: the field is in loc
         body = {"detail": [{"loc": list(exc.loc), "msg": exc.message, "type": "value_error"}]}
     else:
@@ -28,7 +31,7 @@ def lab_error_response(_: Request, exc: Exception) -> JSONResponse:
 
 
 def create_app(settings: Settings | None = None, manager: SessionManager | None = None,
-               viewer_hub: object | None = None) -> FastAPI:
+               viewer_hub: Hub | None = None) -> FastAPI:
     settings = settings or Settings()
     manager = manager or SessionManager(settings)
 
@@ -59,7 +62,5 @@ def create_app(settings: Settings | None = None, manager: SessionManager | None 
         return healthz(m)
 
     if viewer_hub is not None:
-        from app.api.viewer_relay import viewer_router
-
         api.include_router(viewer_router(viewer_hub, manager))
     return api

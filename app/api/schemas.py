@@ -99,7 +99,7 @@ class SessionPublic(BaseModel):
 
 
 class StepRequest(_Request):
-    n: Annotated[int, Field(ge=1)] = Field(1, description="steps to run now (limit: max_steps_per_call)")
+    n: Annotated[int, Field(ge=1, description="steps to run now (limit: max_steps_per_call)")] = 1
 
 
 class SpeedRequest(_Request):
@@ -108,8 +108,8 @@ class SpeedRequest(_Request):
 
 class RobotsAdd(_Request):
     count: Annotated[int, Field(ge=1)] = 1
-    positions: list[tuple[float, float]] = Field(default_factory=list,
-                                                 description="one (x, y) in metres per robot; empty: random free places")
+    positions: list[tuple[float, float]] = Field(
+        default_factory=list, description="one (x, y) in metres per robot; empty: random free places")
     headings: list[float] = Field(default_factory=list, description="radians; empty: random")
 
 

@@ -55,5 +55,5 @@ def heatmap(grid: np.ndarray, alpha: float = 0.75) -> np.ndarray:
     k = np.clip(x.astype(int), 0, len(_STOPS) - 2)
     f = (x - k)[..., None]
     rgb = _STOPS[k] * (1 - f) + _STOPS[k + 1] * f
-    a = np.full(g.shape + (1,), 255 * alpha)
+    a = np.full((*g.shape, 1), 255 * alpha)
     return np.concatenate([rgb, a], axis=-1)[::-1].astype(np.uint8)

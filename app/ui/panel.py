@@ -46,7 +46,7 @@ class Panel:
         self._syncing = False
         self._param_handles: dict[str, Any] = {}
 
-    def _guard(self, fn: Callable[[Any], None]) -> Callable[[Any], None]:
+    def _guard(self, fn: Callable[[Any], object]) -> Callable[[Any], None]:
         """Run a GUI callback; a refused change is told to the browser that made it."""
         def run(event: Any) -> None:
             if self._syncing:
@@ -97,6 +97,7 @@ class Panel:
         with gui.add_folder(f"Parameters: {s.sim.behaviour.NAME}"):
             for c in controls(type(params)):
                 value = getattr(params, c.name)
+                h: Any
                 if c.kind == "checkbox":
                     h = gui.add_checkbox(c.name, bool(value), hint=c.hint)
                 elif c.kind == "dropdown":

@@ -78,4 +78,4 @@ def coerce(control: Control, value: Any) -> Any:
         return bool(value)
     if control.kind == "dropdown":
         return value
-    return int(round(value)) if control.integer else float(value)
+    return round(value) if control.integer else float(value)

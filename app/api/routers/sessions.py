@@ -28,7 +28,8 @@ from app.live.session import RunSpec, Session
 
 router = APIRouter(prefix="/sessions", tags=["sessions"])
 
-NOT_FOUND = {404: {"model": ErrorPublic, "description": "unknown session (or robot, barrier, field)"}}
+NOT_FOUND: dict[int | str, dict[str, Any]] = {
+    404: {"model": ErrorPublic, "description": "unknown session (or robot, barrier, field)"}}
 
 
 def public(session: Session) -> dict[str, Any]:
@@ -39,7 +40,7 @@ def public(session: Session) -> dict[str, Any]:
 
 
 @router.post("", response_model=SessionPublic, status_code=status.HTTP_201_CREATED,
-             responses={404: {"model": ErrorPublic}, 429: {"model": ErrorPublic, "description": "max_sessions"}})
+             responses={**NOT_FOUND, 429: {"model": ErrorPublic, "description": "max_sessions"}})
 def create_session(body: SessionCreate, manager: Manager) -> dict[str, Any]:
     session = manager.create(body.preset, seed=body.seed, params=body.params, robots=body.robots,
                              speed=body.speed, running=body.running)

@@ -1,0 +1,48 @@
+from __future__ import annotations
+
+import time
+import warnings
+
+import pytest
+
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore")
+    from fastapi.testclient import TestClient
+
+from app.api.app import create_app
+from app.settings import Settings
+
+API = "/api/v1"
+
+
+@pytest.fixture
+def settings() -> Settings:
+    return Settings(max_sessions=3, max_robots_per_session=60, max_steps_per_call=500, max_speed=100.0,
+                    viewer=False)
+
+
+@pytest.fixture
+def client(settings: Settings):
+    with TestClient(create_app(settings)) as c:
+        yield c
+
+
+def new_session(client, preset: str = "aggregation-strategy-1", **body) -> dict:
+    r = client.post(f"{API}/sessions", json={"preset": preset, "running": False, **body})
+    assert r.status_code == 201, r.text
+    return r.json()
+
+
+def wait_for(predicate, timeout: float = 10.0) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def field_of(response) -> list:
+    """The loc of the first error of a 422 answer."""
+    assert response.status_code == 422, response.text
+    return response.json()["detail"][0]["loc"]
