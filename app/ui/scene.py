@@ -123,8 +123,8 @@ class SessionScene:
     def frame_camera(self, camera: Any) -> None:
         hw, hh = self.half_size
         span = max(hw, hh)
-        camera.position = (0.0, -1.9 * span, 2.3 * span)
-        camera.look_at = (0.0, -0.1 * span, 0.0)
+        camera.position = (0.0, -1.3 * span, 1.7 * span)
+        camera.look_at = (0.0, -0.08 * span, 0.0)
 
     # -- moving ---------------------------------------------------------
     def update(self, snap: Snapshot, stream: StreamPlan) -> None:
