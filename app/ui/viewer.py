@@ -36,7 +36,8 @@ def free_port(host: str = "127.0.0.1") -> int:
 
 
 class SessionViewer:
-    def __init__(self, session: Session, manager: SessionManager, settings: Settings) -> None:
+    def __init__(self, session: Session, manager: SessionManager, settings: Settings, *, stream: bool = True) -> None:
+        """``stream=False`` sends no frames on its own (benchmarks call ``frame``)."""
         self.session = session
         self.manager = manager
         self.settings = settings
@@ -54,7 +55,8 @@ class SessionViewer:
         self.server.on_client_connect(self._on_connect)
         self._rebuild()
         self._thread = threading.Thread(target=self._loop, name=f"viewer-{session.id}", daemon=True)
-        self._thread.start()
+        if stream:
+            self._thread.start()
 
     def _rebuild(self) -> None:
         with self.session.lock:
@@ -139,7 +141,8 @@ class SessionViewer:
 
     def close(self) -> None:
         self._closed = True
-        self._thread.join(timeout=2.0)
+        if self._thread.is_alive():
+            self._thread.join(timeout=2.0)
         self.server.stop()
 
 
