@@ -64,8 +64,7 @@ class Panel:
     def build(self) -> None:
         gui, s = self.gui, self.session
         gui.reset()
-        gui.configure_theme(show_share_button=False, control_layout="fixed", control_width="medium",
-                            titlebar_content=None)
+        gui.configure_theme(show_share_button=False, control_width="medium")  # sharing needs the internet
         info = s.info()
         self.title = gui.add_markdown(f"**Swarm Lab** · session `{s.id}` · preset `{info['preset']}`")
         self.status = gui.add_markdown("")

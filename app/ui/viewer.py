@@ -9,6 +9,8 @@ update; it sleeps while no browser is connected.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import logging
 import socket
 import threading
@@ -41,9 +43,10 @@ class SessionViewer:
         self.session = session
         self.manager = manager
         self.settings = settings
-        wanted = free_port()
-        self.server = viser.ViserServer(host="127.0.0.1", port=wanted, label=f"Swarm Lab {session.id}",
-                                        verbose=False)
+        # viser prints its loopback address, which is internal here: the user's URL is the relay's
+        with contextlib.redirect_stdout(io.StringIO()):
+            self.server = viser.ViserServer(host="127.0.0.1", port=free_port(), label=f"Swarm Lab {session.id}",
+                                            verbose=False)
         self.port = self.server.get_port()  # viser silently moves on when a port is taken
         self.scene = SessionScene(self.server.scene)
         self.panel = Panel(self.server, session, manager)
@@ -143,7 +146,8 @@ class SessionViewer:
         self._closed = True
         if self._thread.is_alive():
             self._thread.join(timeout=2.0)
-        self.server.stop()
+        with contextlib.redirect_stdout(io.StringIO()):
+            self.server.stop()
 
 
 class ViewerHub:

@@ -1,0 +1,90 @@
+"""A session's viewer without a browser: scene, frames, clicks, the hub."""
+
+from __future__ import annotations
+
+import httpx
+import pytest
+
+from app.live.manager import SessionManager
+from app.settings import Settings
+from app.ui.viewer import SessionViewer, ViewerHub
+
+
+@pytest.fixture
+def lab():
+    settings = Settings(max_sessions=3)
+    manager = SessionManager(settings)
+    session = manager.create("lab-two-rooms", running=False)
+    viewer = SessionViewer(session, manager, settings, stream=False)
+    yield session, viewer
+    viewer.close()
+    manager.close()
+
+
+def _down_at(viewer, x, y):
+    class Click:
+        ray_origin = (x, y, 2.0)
+        ray_direction = (0.0, 0.0, -1.0)
+        client = None
+    return Click()
+
+
+def test_viewer_serves_its_page_on_loopback(lab):
+    _, viewer = lab
+    r = httpx.get(f"http://127.0.0.1:{viewer.port}/", timeout=10)
+    assert r.status_code == 200 and "<html" in r.text.lower()
+
+
+def test_scene_has_the_robots_and_the_barrier_and_follows_the_run(lab):
+    session, viewer = lab
+    assert viewer.frame() == 30.0
+    assert viewer.scene.robot_count == 30 and viewer.scene.robot_mode == "mesh"
+    assert list(viewer.scene.barriers) == ["door"]
+    session.remove_barrier("door")
+    viewer.frame()
+    assert viewer.scene.barriers == {}
+    session.add_robots(2, [], [])
+    viewer.frame()
+    assert viewer.scene.robot_count == 32
+
+
+def test_a_reset_rebuilds_the_scene(lab):
+    session, viewer = lab
+    session.remove_barrier("door")
+    viewer.frame()
+    session.reset()
+    viewer.frame()
+    assert viewer._generation == session.generation == 1 and list(viewer.scene.barriers) == ["door"]
+
+
+def test_clicking_a_robot_kills_or_removes_it_by_the_panels_mode(lab):
+    session, viewer = lab
+    snap = session.snapshot()
+    x, y = snap.pos[0]
+    viewer.panel.click_mode = "inspect"
+    viewer._on_click(_down_at(viewer, x, y))
+    assert session.sim.swarm.n_alive == 30
+    viewer.panel.click_mode = "kill"
+    viewer._on_click(_down_at(viewer, x, y))
+    assert not session.sim.swarm.alive[0] and session.sim.swarm.n == 30
+    x, y = snap.pos[1]
+    viewer.panel.click_mode = "remove"
+    viewer._on_click(_down_at(viewer, x, y))
+    assert int(snap.ids[1]) not in session.sim.swarm.ids.tolist() and session.sim.swarm.n == 29
+    viewer._on_click(_down_at(viewer, 5.0, 5.0))  # outside the arena: nothing happens
+    assert session.sim.swarm.n == 29
+
+
+def test_the_hub_opens_and_closes_a_viewer_with_each_session():
+    settings = Settings(max_sessions=2)
+    manager = SessionManager(settings)
+    hub = ViewerHub(manager, settings)
+    try:
+        s = manager.create("aggregation-strategy-1", running=False)
+        port = hub.port(s.id)
+        assert port is not None and httpx.get(f"http://127.0.0.1:{port}/", timeout=10).status_code == 200
+        manager.delete(s.id)
+        assert hub.port(s.id) is None
+    finally:
+        hub.close()
+        manager.close()
