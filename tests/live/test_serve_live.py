@@ -17,6 +17,8 @@ import httpx
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.xdist_group("live-server")  # one server for the module, on one worker
+
 CHROMIUM = "/usr/bin/chromium"
 ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts"
 CHROMIUM_FLAGS = ["--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader", "--disable-background-networking",
