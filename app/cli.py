@@ -125,7 +125,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
     from pydantic import ValidationError
 
     from app.live.errors import LabError
-    from app.serve import serve
+    from app.serve import PortInUse, serve
     from app.settings import Settings
 
     given = {"host": args.host, "api_port": args.api_port, "viewer_port": args.viewer_port}
@@ -142,6 +142,8 @@ def cmd_serve(args: argparse.Namespace) -> int:
         return serve(settings, preset, speed)
     except LabError as e:
         raise CliError(e.message) from None
+    except PortInUse as e:
+        raise CliError(str(e)) from None
 
 
 

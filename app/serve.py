@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import socket
 from typing import Any
 
 import uvicorn
@@ -36,7 +37,24 @@ def create_viewer_app(manager: SessionManager, hub: ViewerHub) -> FastAPI:
     return app
 
 
+class PortInUse(Exception):
+    pass
+
+
+def _check_free(host: str, port: int, flag: str) -> None:
+    """Fail before starting anything, with the flag to change, rather than in uvicorn's traceback."""
+    with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind((host, port))
+        except OSError as e:
+            raise PortInUse(f"cannot listen on {host}:{port} ({e.strerror}); choose another with {flag}") from None
+
+
 def serve(settings: Settings, preset: str | None, speed: float | str | None = None) -> int:
+    _check_free(settings.host, settings.api_port, "--api-port")
+    if settings.viewer and settings.viewer_port != settings.api_port:
+        _check_free(settings.host, settings.viewer_port, "--viewer-port")
     manager = SessionManager(settings)
     hub = ViewerHub(manager, settings) if settings.viewer else None
     first = manager.create(preset, speed=speed) if preset else None

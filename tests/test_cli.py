@@ -52,3 +52,25 @@ def test_console_script_runs():
                          capture_output=True, text=True, timeout=60)
     assert res.returncode == 0, res.stderr
     assert "robots_alive" in res.stdout
+
+
+def test_serve_refuses_an_unknown_preset_with_one_line(capsys):
+    assert main(["serve", "--preset", "no-such", "--api-port", "0", "--viewer-port", "0", "--no-viewer"]) == 2
+    assert "preset 'no-such' not found" in capsys.readouterr().err
+
+
+def test_serve_refuses_a_port_in_use_naming_the_flag(capsys):
+    import socket
+
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        assert main(["serve", "--api-port", str(port), "--no-viewer"]) == 2
+    err = capsys.readouterr().err
+    assert f"127.0.0.1:{port}" in err and "--api-port" in err
+
+
+def test_serve_refuses_a_bad_port_number(capsys):
+    assert main(["serve", "--api-port", "70000"]) == 2
+    assert "api_port" in capsys.readouterr().err
