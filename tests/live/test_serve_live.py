@@ -25,6 +25,15 @@ CHROMIUM_FLAGS = ["--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader"
                   "--no-first-run", "--disable-component-update", "--disable-sync"]
 
 
+def _eventually(predicate, timeout: float = 10.0) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        time.sleep(0.1)
+    return False
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -108,6 +117,16 @@ def test_the_viewer_shows_the_arena_and_robots_in_chromium(server):
             page.wait_for_timeout(4000)  # scene replay and a few frames
             page.screenshot(path=str(shot))
             assert "Swarm Lab" in page.content()
+            # the panel's controls act on the session, as the API sees it
+            api = f"{base}/api/v1/sessions/{sid}"
+            page.get_by_role("button", name="Pause").click(timeout=10_000)
+            assert _eventually(lambda: httpx.get(api).json()["status"] == "paused")
+            box = page.get_by_label("p_leave")
+            box.fill("0.5")
+            box.press("Enter")
+            assert _eventually(lambda: httpx.get(api).json()["params"]["p_leave"] == 0.5)
+            page.get_by_role("button", name="Resume").click(timeout=10_000)
+            assert _eventually(lambda: httpx.get(api).json()["status"] == "running")
         finally:
             browser.close()
     img = np.asarray(Image.open(shot).convert("RGB")).astype(int)
