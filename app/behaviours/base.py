@@ -10,6 +10,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from app.sim.interface import Command, Observation
+from app.sim.range_bearing import Emitters
 
 if TYPE_CHECKING:
     from app.sim.simulation import Simulation
@@ -46,6 +47,9 @@ class BaseBehaviour:
 
     def neighbour_range(self, params: Any) -> float:
         return 0.0
+
+    def emitters(self, mem: Any, params: Any) -> Emitters:
+        raise NotImplementedError(f"{self.NAME} reads 'messages' but defines no emitters()")
 
     def post_step(self, sim: Simulation, obs: Observation, mem: Any, params: Any,
                   rng: np.random.Generator) -> None:

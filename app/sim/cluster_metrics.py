@@ -46,3 +46,44 @@ def total_pairwise_distance(pos: np.ndarray) -> float:
         if a + _CHUNK < n:
             total += float(cdist(block, pos[a + _CHUNK:]).sum())
     return total
+
+
+def graph_components(n: int, i: np.ndarray, j: np.ndarray, members: np.ndarray | None = None) -> np.ndarray:
+    """Component label (n,) of each node of the graph with edges ``i -- j``
+    (direction ignored: a link either way joins two nodes). Nodes outside
+    ``members`` get label -1 and their edges are dropped; labels of members
+    are 0..k-1 in order of first appearance."""
+    keep = np.ones(n, dtype=bool) if members is None else np.asarray(members, dtype=bool)
+    labels = np.full(n, -1, dtype=np.int64)
+    rows = np.flatnonzero(keep)
+    if len(rows) == 0:
+        return labels
+    new = np.full(n, -1, dtype=np.int64)
+    new[rows] = np.arange(len(rows))
+    e = keep[i] & keep[j]
+    m = len(rows)
+    graph = coo_matrix((np.ones(int(e.sum())), (new[i[e]], new[j[e]])), shape=(m, m))
+    _, lab = connected_components(graph, directed=False)
+    _, first, inv = np.unique(lab, return_index=True, return_inverse=True)
+    rank = np.argsort(np.argsort(first))  # relabel by first appearance: deterministic
+    labels[rows] = rank[inv]
+    return labels
+
+
+def polarisation(heading: np.ndarray) -> float:
+    """Length of the mean unit heading vector: 1 all aligned, about 1/sqrt(n) random."""
+    if len(heading) == 0:
+        return 0.0
+    return float(np.hypot(np.cos(heading).mean(), np.sin(heading).mean()))
+
+
+def group_cohesion(pos: np.ndarray, labels: np.ndarray) -> float:
+    """Mean distance of each labelled node (label >= 0) to its own group's centroid."""
+    ok = labels >= 0
+    if not ok.any():
+        return 0.0
+    lab, p = labels[ok], pos[ok]
+    count = np.bincount(lab).astype(float)
+    cx = np.bincount(lab, weights=p[:, 0]) / count
+    cy = np.bincount(lab, weights=p[:, 1]) / count
+    return float(np.hypot(p[:, 0] - cx[lab], p[:, 1] - cy[lab]).mean())

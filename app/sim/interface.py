@@ -14,12 +14,13 @@ import numpy as np
 from pydantic import BaseModel
 
 from app.sim.models import RobotModel
+from app.sim.range_bearing import Emitters, Messages
 from app.sim.sensors import Pairs
 
 if TYPE_CHECKING:
     from app.sim.simulation import Simulation
 
-SENSOR_NAMES = frozenset({"ir", "ir_robot", "sound", "neighbours", "ground"})
+SENSOR_NAMES = frozenset({"ir", "ir_robot", "sound", "neighbours", "ground", "messages"})
 
 
 @dataclass
@@ -38,6 +39,7 @@ class Observation:
     sound: np.ndarray | None = None  # (N, 4) microphone readings
     neighbours: Pairs | None = None  # directed pairs with line of sight
     ground: np.ndarray | None = None  # (N,) zone index under the robot, -1 none
+    messages: Messages | None = None  # broadcasts heard, ranges from ``Behaviour.emitters``
 
     @property
     def n(self) -> int:
@@ -84,6 +86,8 @@ class Behaviour(Protocol):
     def metrics(self, sim: Simulation, mem: Any, params: Any) -> dict[str, float]: ...
 
     def neighbour_range(self, params: Any) -> float: ...
+
+    def emitters(self, mem: Any, params: Any) -> Emitters: ...
 
     def post_step(self, sim: Simulation, obs: Observation, mem: Any, params: Any,
                   rng: np.random.Generator) -> None: ...

@@ -17,7 +17,7 @@ import numpy as np
 from pydantic import BaseModel
 
 import app
-from app.sim import sensors
+from app.sim import range_bearing, sensors
 from app.sim.commands import AddRobots, Command, KillRobots, RemoveBarrier, SetParams, describe
 from app.sim.geometry import build_static_geometry
 from app.sim.interface import Behaviour, Observation
@@ -204,6 +204,10 @@ class Simulation:
                                                      self.geometry.occluders, index=self.pair_index)
         if "ground" in want:
             obs.ground = sensors.ground(sw.pos, self.world.zones)
+        if "messages" in want:
+            emit = self.behaviour.emitters(self.mem, self.params)
+            obs.messages = range_bearing.receive(sw.pos, sw.heading, sw.alive, emit, self.geometry.occluders,
+                                                 index=self.pair_index)
         return obs
 
     def step(self) -> None:
