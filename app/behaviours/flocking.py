@@ -223,8 +223,9 @@ class Flocking(BaseBehaviour):
     NAME = "flocking"
     Params = FlockingParams
     SENSORS = frozenset({"ir", "messages"})
-    METRICS = ("mean_robots_heard", "groups", "largest_group_fraction", "polarisation", "cohesion_m",
-               "time_to_flock_s", "time_to_all_heard_s", "steering_fraction", "mean_emitter_range_m")
+    METRICS = ("mean_robots_heard", "max_robots_heard", "hears_whole_group_fraction", "groups",
+               "largest_group_fraction", "polarisation", "cohesion_m", "time_to_flock_s", "time_to_all_heard_s",
+               "steering_fraction", "mean_emitter_range_m")
     DESCRIPTION = "Broadcast headings, steer to the second nearest, emitter range grows with the group (003)"
 
     def init(self, n: int, params: FlockingParams, rng: np.random.Generator) -> FlockingMemory:
@@ -328,8 +329,11 @@ class Flocking(BaseBehaviour):
             return {k: 0.0 for k in self.METRICS} | {"time_to_flock_s": -1.0, "time_to_all_heard_s": -1.0}
         labels = communication_groups(sim.swarm.n, mem.links, alive)
         sizes = np.bincount(labels[labels >= 0])
+        whole = mem.heard[alive] == sizes[labels[alive]] - 1
         return {
             "mean_robots_heard": float(mem.heard[alive].mean()),
+            "max_robots_heard": float(mem.heard[alive].max()),
+            "hears_whole_group_fraction": float(whole.mean()),
             "groups": float(len(sizes)),
             "largest_group_fraction": float(sizes.max() / n_alive),
             "polarisation": polarisation(sim.swarm.heading[alive]),
