@@ -5,7 +5,8 @@ import sys
 
 import pytest
 
-CASES = [("aggregation-strategy-1", 1500), ("aggregation-strategy-4", 1500), ("random-walk", 300)]
+CASES = [("aggregation-strategy-1", 1500), ("aggregation-strategy-4", 1500), ("random-walk", 300),
+         ("flocking-failure", 1200)]  # past its kill at step 1094
 
 
 def _run(tmp_path, preset, steps, seed, tag):
