@@ -241,7 +241,7 @@ class Flocking(BaseBehaviour):
         msgs, n, m = obs.messages, obs.n, obs.model
         ws = params.wheel_speed * m.max_speed
         heard = msgs.per_robot(n)
-        nearest = msgs.ranked(n, 0)
+        nearest, second = msgs.ranked(n, 2)
         has_near = nearest >= 0
         strength = np.zeros(n)
         strength[has_near] = msgs.strength[nearest[has_near]]
@@ -252,7 +252,6 @@ class Flocking(BaseBehaviour):
         u = np.stack([np.cos(msgs.direction), np.sin(msgs.direction)], axis=1)  # per message, robot frame
 
         if params.mode == "thesis":
-            second = msgs.ranked(n, 1)
             sel = np.where(heard > params.align_threshold, second, np.where(heard == 1, nearest, -1))
             target = np.zeros((n, 2))
             ok = sel >= 0

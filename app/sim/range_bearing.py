@@ -13,8 +13,9 @@ Per message the receiver reads what Webots gives: the signal strength
 the sender's compass heading (Listing 4.10).
 
 Vectorised: one sparse pair query (the run's ``PairIndex``) at the largest
-range of any sender, one line-of-sight test per unordered pair, then a
-filter by each sender's own range. No loop over robots.
+range of any sender, one line-of-sight test per unordered pair (exact only
+near an obstacle's bounding box; a loop over obstacles, never over robots),
+then a filter by each sender's own range.
 """
 
 from __future__ import annotations
@@ -62,19 +63,48 @@ class Messages:
         """Number of robots each robot hears."""
         return np.bincount(self.i, minlength=n)
 
-    def ranked(self, n: int, rank: int) -> np.ndarray:
-        """For each receiver, the message index of its ``rank``-th strongest
-        sender (0 nearest, 1 second nearest), -1 when it hears fewer."""
-        out = np.full(n, -1, dtype=np.intp)
+    def ranked(self, n: int, ranks: int = 2) -> np.ndarray:
+        """(ranks, n): for each receiver, the message index of its strongest
+        sender (row 0: nearest), second strongest (row 1) ..., -1 when it hears
+        fewer. One sort for all ranks."""
+        out = np.full((ranks, n), -1, dtype=np.intp)
         if self.count == 0:
             return out
         order = np.lexsort((self.distance, self.i))  # by receiver, nearest first (stable)
         recv = self.i[order]
         first = np.flatnonzero(np.r_[True, recv[1:] != recv[:-1]])
         pos = np.arange(len(order)) - np.repeat(first, np.diff(np.r_[first, len(order)]))
-        sel = order[pos == rank]
-        out[self.i[sel]] = sel
+        for k in range(ranks):
+            sel = order[pos == k]
+            out[k, self.i[sel]] = sel
         return out
+
+
+def _outlines(segments: np.ndarray) -> list[np.ndarray]:
+    """Split segments into runs that join end to start (one closed outline
+    each, as ``geometry`` builds them): indices per run."""
+    if len(segments) == 0:
+        return []
+    breaks = np.flatnonzero(np.any(segments[1:, 0:2] != segments[:-1, 2:4], axis=1)) + 1
+    return np.split(np.arange(len(segments)), breaks)
+
+
+def line_of_sight_blocked(p: np.ndarray, q: np.ndarray, occluders: np.ndarray) -> np.ndarray:
+    """For each segment p[k]-q[k], whether it crosses any occluder: exact
+    crossings only against the outlines whose bounding box the segment's
+    bounding box overlaps (most pairs are far from every obstacle)."""
+    blocked = np.zeros(len(p), dtype=bool)
+    if len(p) == 0 or len(occluders) == 0:
+        return blocked
+    lo, hi = np.minimum(p, q), np.maximum(p, q)
+    for idx in _outlines(occluders):
+        seg = occluders[idx]
+        s_lo = np.minimum(seg[:, 0:2], seg[:, 2:4]).min(axis=0)
+        s_hi = np.maximum(seg[:, 0:2], seg[:, 2:4]).max(axis=0)
+        cand = np.flatnonzero(~blocked & np.all(lo <= s_hi, axis=1) & np.all(hi >= s_lo, axis=1))
+        if len(cand):
+            blocked[cand] = segments_cross(p[cand], q[cand], seg)
+    return blocked
 
 
 def empty_messages() -> Messages:
@@ -106,7 +136,7 @@ def receive(pos: np.ndarray, heading: np.ndarray, alive: np.ndarray, emitters: E
     any_link = a_hears_b | b_hears_a
     if not emitters.through_walls and occluders is not None and len(occluders):
         k = np.flatnonzero(any_link)
-        blocked = segments_cross(pos[a[k]], pos[b[k]], occluders)
+        blocked = line_of_sight_blocked(pos[a[k]], pos[b[k]], occluders)
         any_link[k[blocked]] = False
         a_hears_b &= any_link
         b_hears_a &= any_link

@@ -70,6 +70,20 @@ def test_walls_block_infrared_and_radio_passes_through():
     assert len(links(ir)) == 6
 
 
+def test_bounding_box_prefilter_gives_exactly_the_full_line_of_sight_test():
+    from app.presets import build_simulation, load_preset
+    from app.sim.geometry import segments_cross
+    from app.sim.range_bearing import line_of_sight_blocked
+
+    occ = build_simulation(load_preset("flocking-splinter"), seed=0).geometry.occluders
+    rng = np.random.default_rng(3)
+    p, q = rng.uniform(-1.5, 1.5, (2, 4000, 2))
+    q = p + (q - p) * rng.uniform(0, 1, (4000, 1))  # short and long segments
+    fast = line_of_sight_blocked(p, q, occ)
+    assert fast.tolist() == segments_cross(p, q, occ).tolist()
+    assert 0.1 < fast.mean() < 0.9
+
+
 def test_dead_robots_neither_send_nor_receive():
     pos = np.array([[0.0, 0.0], [0.2, 0.0], [0.0, 0.2]])
     alive = np.array([True, False, True])
@@ -80,10 +94,10 @@ def test_dead_robots_neither_send_nor_receive():
 def test_ranked_gives_nearest_and_second_nearest_sender():
     pos = np.array([[0.0, 0.0], [0.5, 0.0], [0.0, 0.3], [-0.9, 0.0]])
     msgs = receive(pos, np.zeros(4), np.ones(4, bool), Emitters(range=np.full(4, 2.0)))
-    near, second = msgs.ranked(4, 0), msgs.ranked(4, 1)
+    near, second = msgs.ranked(4, 2)
     assert msgs.j[near[0]] == 2 and msgs.j[second[0]] == 1
     lone = receive(pos[:2], np.zeros(2), np.ones(2, bool), Emitters(range=np.full(2, 2.0)))
-    assert lone.ranked(2, 1).tolist() == [-1, -1]
+    assert lone.ranked(2, 2)[1].tolist() == [-1, -1]
 
 
 # -- Listing 4.7 and 4.8 -----------------------------------------------------
