@@ -32,14 +32,17 @@ def splinter_run(seed: int, after_s: float = 40.0, overrides: dict[str, Any] | N
         if sim.step_count % 25 == 0:
             groups_before.append(int(communication_groups(sim.swarm.n, sim.mem.links, sim.swarm.alive).max() + 1))
     side_ok = bool(np.all((sim.swarm.pos[:, 0] < 0.0) == left))
-    merge = -1
+    merge = all_heard = -1
     for k in range(round(after_s / sim.dt)):
         sim.step()
-        if communication_groups(sim.swarm.n, sim.mem.links, sim.swarm.alive).max() == 0:
+        if merge < 0 and communication_groups(sim.swarm.n, sim.mem.links, sim.swarm.alive).max() == 0:
             merge = k + 1
+        if all_heard < 0 and np.all(sim.mem.heard == sim.swarm.n - 1):
+            all_heard = k + 1
+        if merge >= 0 and all_heard >= 0:
             break
     return {"seed": seed, "groups_before": groups_before, "crossing_links": crossing, "sides_kept": side_ok,
-            "merge_steps": merge, "dt": sim.dt}
+            "merge_steps": merge, "all_heard_steps": all_heard, "dt": sim.dt}
 
 
 def failure_run(seed: int, window_s: float = 20.0, overrides: dict[str, Any] | None = None) -> dict[str, Any]:

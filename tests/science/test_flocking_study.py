@@ -70,6 +70,9 @@ def test_splinter_each_side_forms_its_own_group_before_removal(study):
 def test_splinter_groups_merge_within_40s_of_removal(study, record_property):
     merge = [round(r["merge_steps"] * r["dt"], 2) for r in study["splinter"]]
     record_property("merge after removal (s) per seed", merge)
+    record_property("every robot hears all 8 after removal (s) per seed, -1 not within 40 s",
+                    [round(r["all_heard_steps"] * r["dt"], 2) if r["all_heard_steps"] > 0 else -1
+                     for r in study["splinter"]])
     assert all(m > 0 for m in merge), merge  # splinter_run waits at most 40 s
 
 
