@@ -67,6 +67,13 @@ def test_splinter_each_side_forms_its_own_group_before_removal(study):
     assert sum(two) >= 3, [r["groups_before"][-1] for r in study["splinter"]]
 
 
+@pytest.mark.xfail(strict=True, reason=(
+    "Not reproduced in every run: with 4-5 robots per half, a lone robot's 0.3 m emitter is rarely heard and "
+    "in 2 of 5 runs a side is still split when the barrier goes at 60 s (groups 4, 2, 2, 3, 2); see README"))
+def test_splinter_every_run_has_one_group_per_side_at_removal(study):
+    assert all(r["groups_before"][-1] == 2 for r in study["splinter"])
+
+
 def test_splinter_groups_merge_within_40s_of_removal(study, record_property):
     merge = [round(r["merge_steps"] * r["dt"], 2) for r in study["splinter"]]
     record_property("merge after removal (s) per seed", merge)
@@ -88,6 +95,13 @@ def test_failure_dead_robots_are_never_heard_and_the_rest_settle(study, record_p
     assert statistics.median(r["settled_fraction"] for r in runs) >= 0.5
     counts = Counter(c for r in runs for c in r["final_heard"])
     assert counts.most_common(1)[0][0] == 6, counts  # the thesis: they settle at 6
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "Not reproduced in every run: infra-red occlusion by the three obstacles splits the 7 at times, and only 2 of 5 "
+    "runs end with every count at 6 (with radio = true, 4 of 5); see README"))
+def test_failure_every_run_ends_with_all_seven_hearing_six(study):
+    assert all(r["final_heard"] == [6] * 7 for r in study["failure"])
 
 
 def test_twelve_robots_still_form_one_group_within_90s(study, record_property):
