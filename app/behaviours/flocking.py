@@ -68,8 +68,7 @@ drive straight on steers to it instead.
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Annotated, Literal
 
 import numpy as np
@@ -84,10 +83,6 @@ from app.sim.sensors import norm
 
 if TYPE_CHECKING:
     from app.sim.simulation import Simulation
-
-DENSITY_CELL = 0.1  # m, cell of the cumulative density field
-DENSITY_MAX_CELLS = 256  # per side
-
 
 class FlockingParams(BehaviourParams):
     mode: Annotated[Literal["thesis", "reynolds"], Field(description=(
@@ -132,10 +127,9 @@ class FlockingMemory(BehaviourMemory):
     range: np.ndarray  # (N,) emitter range (m), before the max_range cap
     heard: np.ndarray  # (N,) robots heard this step
     steering: np.ndarray  # (N,) bool: steering toward the target (LEDs off)
-    links: tuple[np.ndarray, ...] = ()  # (receiver, sender) rows of this step's messages
+    links: tuple[np.ndarray, ...] = ()  # (receiver, sender) rows of this step's messages, the ids of the rows
     flock_step: int = -1  # first step at which all alive robots formed one group, -1 before
     all_heard_step: int = -1  # first step at which every alive robot heard every other, -1 before
-    density: dict[str, np.ndarray] = field(default_factory=dict)  # cumulative robot-steps per floor cell
 
 
 def sector_speeds(theta: np.ndarray, align_error: float, ws: float) -> tuple[np.ndarray, np.ndarray]:
@@ -207,11 +201,24 @@ def communication_groups(n: int, links: tuple[np.ndarray, ...], alive: np.ndarra
     """Group label (n,) of each alive robot, -1 for dead ones: connected
     components of the communication graph, whose edges are two-way links
     (each robot of the pair hears the other)."""
-    if len(links) != 2 or len(links[0]) == 0:
+    if len(links) < 2 or len(links[0]) == 0:
         return graph_components(n, np.zeros(0, np.intp), np.zeros(0, np.intp), members=alive)
-    i, j = links
+    i, j = links[0], links[1]
     mutual = np.isin(i * n + j, j * n + i)
     return graph_components(n, i[mutual], j[mutual], members=alive)
+
+
+def current_links(links: tuple[np.ndarray, ...], ids: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The (receiver, sender) rows of ``links`` in today's rows: robots added
+    or removed between steps (live changes) move rows, so links stamped with
+    the ids of their rows are mapped by id, and links to removed robots dropped."""
+    if len(links) < 3 or np.array_equal(links[2], ids):
+        return links[:2]
+    i_id, j_id = links[2][links[0]], links[2][links[1]]
+    ri, rj = np.searchsorted(ids, i_id), np.searchsorted(ids, j_id)  # ids increase with rows
+    ri, rj = np.minimum(ri, len(ids) - 1), np.minimum(rj, len(ids) - 1)
+    ok = (ids[ri] == i_id) & (ids[rj] == j_id) if len(ids) else np.zeros(len(i_id), bool)
+    return ri[ok], rj[ok]
 
 
 def _per_robot_sum(msgs: Messages, n: int, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -304,29 +311,14 @@ class Flocking(BaseBehaviour):
             mem.flock_step = obs.step
         if mem.all_heard_step < 0 and alive.any() and np.all(mem.heard[alive] == alive.sum() - 1):
             mem.all_heard_step = obs.step
-        hw, hh = sim.half_size
-        if "cells" not in mem.density:
-            cell = max(DENSITY_CELL, 2 * max(hw, hh) / DENSITY_MAX_CELLS)
-            shape = (max(1, math.ceil(2 * hh / cell)), max(1, math.ceil(2 * hw / cell)))
-            mem.density["cells"] = np.zeros(shape)
-            mem.density["cell"] = np.array([cell])
-        grid = mem.density["cells"]
-        cell = float(mem.density["cell"][0])
-        p = sim.swarm.pos[sim.swarm.alive]
-        col = np.clip(((p[:, 0] + hw) / cell).astype(np.intp), 0, grid.shape[1] - 1)
-        row = np.clip(((p[:, 1] + hh) / cell).astype(np.intp), 0, grid.shape[0] - 1)
-        grid += np.bincount(row * grid.shape[1] + col, minlength=grid.size).reshape(grid.shape)
-
-    def fields(self, sim: Simulation, mem: FlockingMemory, params: FlockingParams) -> dict[str, np.ndarray]:
-        """Cumulative robot density: robot-steps spent in each floor cell (rows: y up, columns: x)."""
-        return {"density": mem.density["cells"].copy()} if "cells" in mem.density else {}
+        mem.links = (*mem.links[:2], sim.swarm.ids.copy())
 
     def metrics(self, sim: Simulation, mem: FlockingMemory, params: FlockingParams) -> dict[str, float]:
         alive = sim.swarm.alive
         n_alive = int(alive.sum())
         if n_alive == 0:
             return {k: 0.0 for k in self.METRICS} | {"time_to_flock_s": -1.0, "time_to_all_heard_s": -1.0}
-        labels = communication_groups(sim.swarm.n, mem.links, alive)
+        labels = communication_groups(sim.swarm.n, current_links(mem.links, sim.swarm.ids), alive)
         sizes = np.bincount(labels[labels >= 0])
         whole = mem.heard[alive] == sizes[labels[alive]] - 1
         return {

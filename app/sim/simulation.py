@@ -17,7 +17,7 @@ import numpy as np
 from pydantic import BaseModel
 
 import app
-from app.sim import range_bearing, sensors
+from app.sim import sensors
 from app.sim.commands import AddRobots, Command, KillRobots, RemoveBarrier, SetParams, describe
 from app.sim.geometry import build_static_geometry
 from app.sim.interface import Behaviour, Observation
@@ -25,6 +25,7 @@ from app.sim.models import get_model
 from app.sim.pair_index import PairIndex
 from app.sim.physics import PhysicsWorld
 from app.sim.placement import free_positions
+from app.sim.range_bearing import receive as receive_messages
 from app.sim.recorder import Recorder
 from app.sim.spec import MAX_ROBOTS, WorldSpec
 from app.sim.swarm import Swarm
@@ -206,8 +207,8 @@ class Simulation:
             obs.ground = sensors.ground(sw.pos, self.world.zones)
         if "messages" in want:
             emit = self.behaviour.emitters(self.mem, self.params)
-            obs.messages = range_bearing.receive(sw.pos, sw.heading, sw.alive, emit, self.geometry.occluders,
-                                                 index=self.pair_index)
+            obs.messages = receive_messages(sw.pos, sw.heading, sw.alive, emit, self.geometry.occluders,
+                                            index=self.pair_index)
         return obs
 
     def step(self) -> None:

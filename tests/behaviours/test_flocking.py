@@ -12,11 +12,12 @@ from app.behaviours.flocking import (
     FlockingParams,
     clockwise_degrees,
     communication_groups,
+    current_links,
     object_detection,
     sector_speeds,
     side_sensors,
 )
-from app.sim.commands import KillRobots, RemoveBarrier
+from app.sim.commands import AddRobots, KillRobots, RemoveBarrier
 from app.sim.models import MODELS
 from app.sim.range_bearing import Emitters, receive
 from app.sim.simulation import Simulation
@@ -225,7 +226,7 @@ def test_a_powered_down_robot_is_never_heard_again():
     sim.submit(KillRobots([2]))
     for _ in range(100):
         sim.step()
-        i, j = sim.mem.links
+        i, j = sim.mem.links[:2]
         assert 2 not in set(i.tolist()) | set(j.tolist())
     assert sim.mem.heard[[0, 1, 3]].max() <= 2
     m = sim.metrics()
@@ -253,13 +254,18 @@ def test_metrics_before_and_after_flocking():
     assert m["cohesion_m"] == pytest.approx(0.1, abs=0.01)
 
 
-def test_density_field_counts_robot_steps():
-    sim = sim_of([(-1.0, -1.0), (1.0, 1.0), (0.0, -1.2)])
-    for _ in range(10):
-        sim.step()
-    sim.submit(KillRobots([0]))
-    for _ in range(5):
-        sim.step()
-    grid = sim.behaviour.fields(sim, sim.mem, sim.params)["density"]
-    assert grid.shape == (30, 30)
-    assert grid.sum() == 3 * 10 + 2 * 5
+def test_links_follow_their_robots_when_rows_move_between_steps():
+    ids_then = np.array([0, 1, 2, 3])
+    links = (np.array([0, 1, 3, 2]), np.array([1, 0, 2, 3]), ids_then)  # 0 <-> 1, 2 <-> 3
+    assert [x.tolist() for x in current_links(links, ids_then)] == [[0, 1, 3, 2], [1, 0, 2, 3]]
+    ids_now = np.array([0, 2, 3, 4])  # robot 1 removed, robot 4 added: 2 and 3 moved up a row
+    i, j = current_links(links, ids_now)
+    assert (i.tolist(), j.tolist()) == ([2, 1], [1, 2])
+
+
+def test_metrics_after_robots_are_added_between_steps():
+    sim = sim_of([(0.0, 0.0), (0.2, 0.0)])
+    sim.step()
+    sim._apply(AddRobots(count=1, positions=[(1.2, 1.2)]))  # between steps, as a live session does
+    m = sim.metrics()
+    assert m["robots_alive"] == 3 and m["groups"] == 2 and m["largest_group_fraction"] == pytest.approx(2 / 3)

@@ -27,7 +27,7 @@ def splinter_run(seed: int, after_s: float = 40.0, overrides: dict[str, Any] | N
     groups_before = []
     while sim.step_count < removal:
         sim.step()
-        i, j = sim.mem.links
+        i, j = sim.mem.links[:2]
         crossing += int(np.count_nonzero(left[i] != left[j]))
         if sim.step_count % 25 == 0:
             groups_before.append(int(communication_groups(sim.swarm.n, sim.mem.links, sim.swarm.alive).max() + 1))
@@ -62,7 +62,7 @@ def failure_run(seed: int, window_s: float = 20.0, overrides: dict[str, Any] | N
         if sim.step_count <= kill:
             continue
         alive = sim.swarm.alive
-        i, j = sim.mem.links
+        i, j = sim.mem.links[:2]
         dead_heard += int(np.count_nonzero(~alive[i] | ~alive[j]))
         if sim.step_count > steps - window:
             labels = communication_groups(sim.swarm.n, sim.mem.links, alive)
