@@ -26,6 +26,7 @@ from app.sim.models import get_model
 from app.sim.pair_index import PairIndex
 from app.sim.physics import PhysicsWorld
 from app.sim.placement import free_positions
+from app.sim.range_bearing import receive as receive_messages
 from app.sim.recorder import Recorder
 from app.sim.spec import MAX_ROBOTS, WorldSpec
 from app.sim.swarm import Swarm
@@ -237,6 +238,10 @@ class Simulation:
                                                      self.geometry.occluders, index=self.pair_index)
         if "ground" in want:
             obs.ground = sensors.ground(sw.pos, self.world.zones)
+        if "messages" in want:
+            emit = self.behaviour.emitters(self.mem, self.params)
+            obs.messages = receive_messages(sw.pos, sw.heading, sw.alive, emit, self.geometry.occluders,
+                                            index=self.pair_index)
         return obs
 
     def step(self) -> None:
