@@ -96,8 +96,8 @@ class Session:
             raise Invalid(str(e), ("body",)) from None
 
     def _anchor(self) -> None:
-        self._anchor_wall = time.perf_counter()
-        self._anchor_step = self.sim.step_count
+        self._anchor_wall = self._rate_wall = time.perf_counter()
+        self._anchor_step = self._rate_step = self.sim.step_count
 
     # -- the runner -----------------------------------------------------
     @property
@@ -143,9 +143,10 @@ class Session:
             log.exception("session %s failed at step %d", self.id, sim.step_count)
             self.error = f"{type(e).__name__}: {e}"
             self.running = False
-        elapsed = time.perf_counter() - start
-        if done and elapsed > 0:
-            self.steps_per_second = 0.8 * self.steps_per_second + 0.2 * done / elapsed
+        now = time.perf_counter()
+        if now - self._rate_wall >= 0.5:  # the rate actually achieved, sleeps included
+            self.steps_per_second = (sim.step_count - self._rate_step) / (now - self._rate_wall)
+            self._rate_wall, self._rate_step = now, sim.step_count
         return done
 
     # -- control --------------------------------------------------------
@@ -253,7 +254,7 @@ class Session:
                 "step": sim.step_count,
                 "sim_time": sim.time,
                 "speed": self.speed,
-                "steps_per_second": round(self.steps_per_second, 1),
+                "steps_per_second": round(self.steps_per_second, 1) if self.running else 0.0,
                 "robots_alive": sim.swarm.n_alive,
                 "robots_dead": sim.swarm.n - sim.swarm.n_alive,
                 "params": sim.params.model_dump(),

@@ -105,7 +105,10 @@ class Panel:
                     assert c.low is not None and c.high is not None and c.step is not None
                     h = gui.add_slider(c.name, c.low, c.high, c.step, value, hint=c.hint)
                 else:
-                    h = gui.add_number(c.name, value, min=c.low, max=c.high, step=c.step, hint=c.hint)
+                    try:
+                        h = gui.add_number(c.name, value, min=c.low, max=c.high, step=c.step, hint=c.hint)
+                    except ValueError:  # a live value outside the box's bounds: the server still checks
+                        h = gui.add_number(c.name, value, step=c.step, hint=c.hint)
 
                 def changed(event: Any, c: Any = c) -> None:
                     s.set_params({c.name: coerce(c, event.target.value)})

@@ -26,8 +26,8 @@ class Control:
     integer: bool = False
 
 
-def _bounds(info: FieldInfo) -> tuple[float | None, float | None]:
-    """The closed range a control may offer: an open bound (gt, lt) is pulled in a little."""
+def _bounds(info: FieldInfo) -> tuple[float | None, float | None, bool, bool]:
+    """Lower and upper bound, and whether each is open (gt, lt)."""
     low = high = None
     open_low = open_high = False
     for m in info.metadata:
@@ -37,10 +37,7 @@ def _bounds(info: FieldInfo) -> tuple[float | None, float | None]:
         elif isinstance(m, at.Le | at.Lt):
             open_high = isinstance(m, at.Lt)
             high = float(m.lt if isinstance(m, at.Lt) else m.le)  # type: ignore[arg-type]
-    if low is not None and high is not None:
-        pad = (high - low) / 1000
-        low, high = low + pad * open_low, high - pad * open_high
-    return low, high
+    return low, high, open_low, open_high
 
 
 def control_for(name: str, info: FieldInfo) -> Control:
@@ -54,16 +51,21 @@ def control_for(name: str, info: FieldInfo) -> Control:
         return Control(name, "dropdown", str(default), hint, options=opts)
     if isinstance(ann, type) and issubclass(ann, enum.Enum):
         return Control(name, "dropdown", str(default.value), hint, options=tuple(str(e.value) for e in ann))
-    low, high = _bounds(info)
+    low, high, open_low, open_high = _bounds(info)
     integer = ann is int
     if low is not None and high is not None:
         span = high - low
-        if integer:
-            return Control(name, "slider" if span <= 1000 else "number", int(default), hint, low, high, 1,
-                           integer=True)
-        # a slider only where its steps can hold the default (p_leave = 1e-4 on [0, 1] gets a number box)
-        if default == 0 or abs(default) >= span / 100:
-            return Control(name, "slider", float(default), hint, low, high, span / 200)
+        if integer and span <= 1000:
+            lo, hi = int(low) + open_low, int(high) - open_high
+            return Control(name, "slider", int(default), hint, lo, hi, 1, integer=True)
+        # a slider only where its steps can hold the default (p_leave = 1e-4 on [0, 1] gets a number box);
+        # an open bound is pulled in by one step so the slider never offers a refused value
+        step = span / 200
+        if not integer and (default == 0 or abs(default) >= span / 100):
+            lo, hi = low + step * open_low, high - step * open_high
+            if lo <= default <= hi:
+                return Control(name, "slider", float(default), hint, lo, hi, step)
+    # a number box shows the bounds; a value on an open bound is refused by the server, naming the field
     step = 1 if integer else (abs(default) / 10 if default else 0.01)
     return Control(name, "number", default, hint, low, high, step, integer=integer)
 

@@ -123,7 +123,10 @@ class SessionViewer:
             return
         try:
             if mode == "set goal":
-                self.session.set_params({"goal_x": point[0], "goal_y": point[1]})
+                goal: dict[str, object] = {"goal_x": point[0], "goal_y": point[1]}
+                if "goal_enabled" in type(self.session.sim.params).model_fields:
+                    goal["goal_enabled"] = True
+                self.session.set_params(goal)
                 return
             snap = self.session.snapshot()
             if not len(snap.ids):

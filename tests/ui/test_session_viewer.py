@@ -88,3 +88,18 @@ def test_the_hub_opens_and_closes_a_viewer_with_each_session():
     finally:
         hub.close()
         manager.close()
+
+
+def test_clicking_the_floor_sets_a_flocking_goal():
+    settings = Settings()
+    manager = SessionManager(settings)
+    session = manager.create("flocking-thesis", running=False)
+    viewer = SessionViewer(session, manager, settings, stream=False)
+    try:
+        viewer.panel.click_mode = "set goal"
+        viewer._on_click(_down_at(viewer, 0.7, -0.4))
+        p = session.sim.params
+        assert p.goal_enabled and (p.goal_x, p.goal_y) == pytest.approx((0.7, -0.4))
+    finally:
+        viewer.close()
+        manager.close()

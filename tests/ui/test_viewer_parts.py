@@ -7,6 +7,7 @@ from collections import Counter
 import numpy as np
 import pytest
 
+from app.behaviours import registry
 from app.behaviours.aggregation import AggregationParams
 from app.behaviours.random_walk import RandomWalkParams
 from app.ui import meshes
@@ -25,9 +26,15 @@ def test_every_param_gets_one_control_with_the_params_bounds():
     assert coerce(w["max_turn_steps"], 19.6) == 20 and coerce(c["p_leave"], 1) == 1.0
 
 
-def test_every_control_default_validates_against_its_params():
-    for cls in (AggregationParams, RandomWalkParams):
-        cls.model_validate({c.name: coerce(c, c.default) for c in controls(cls)})
+@pytest.mark.parametrize("name", list(registry()))
+def test_every_behaviours_controls_hold_their_default_and_it_validates(name):
+    cls = registry()[name].Params
+    for c in controls(cls):
+        if c.low is not None:
+            assert c.low <= c.default, c
+        if c.high is not None:
+            assert c.default <= c.high, c
+    cls.model_validate({c.name: coerce(c, c.default) for c in controls(cls)})
 
 
 @pytest.mark.parametrize("robots", [10, 100, 1000, 3000, 10000, 20000])
