@@ -56,15 +56,15 @@ def control_for(name: str, info: FieldInfo) -> Control:
     if low is not None and high is not None:
         span = high - low
         if integer and span <= 1000:
-            lo, hi = int(low) + open_low, int(high) - open_high
-            return Control(name, "slider", int(default), hint, lo, hi, 1, integer=True)
+            return Control(name, "slider", int(default), hint, int(low) + open_low, int(high) - open_high, 1,
+                           integer=True)
         # a slider only where its steps can hold the default (p_leave = 1e-4 on [0, 1] gets a number box);
         # an open bound is pulled in by one step so the slider never offers a refused value
         step = span / 200
         if not integer and (default == 0 or abs(default) >= span / 100):
-            lo, hi = low + step * open_low, high - step * open_high
-            if lo <= default <= hi:
-                return Control(name, "slider", float(default), hint, lo, hi, step)
+            lo_f, hi_f = low + step * open_low, high - step * open_high
+            if lo_f <= default <= hi_f:
+                return Control(name, "slider", float(default), hint, lo_f, hi_f, step)
     # a number box shows the bounds; a value on an open bound is refused by the server, naming the field
     step = 1 if integer else (abs(default) / 10 if default else 0.01)
     return Control(name, "number", default, hint, low, high, step, integer=integer)
