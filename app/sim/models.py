@@ -128,6 +128,24 @@ MODELS: dict[str, RobotModel] = {
         ir_aperture=math.radians(45.0),
         description="Kilobot-like: 3.3 cm diameter, 1 cm/s, 8 proximity sectors",
     ),
+    # 000 (clustering and sorting notes), Vardy et al. 2014: modified SRV-1,
+    # 12.5 x 10.8 cm, forward camera, one-puck passive gripper. The body is a
+    # disc of the mean half-size (the sensors treat every robot as a disc).
+    # Speed, mass, motors and the IR ring are not given: 15 cm/s, and eight
+    # short-range sectors standing in for the camera's obstacle pixels.
+    "srv1": RobotModel(
+        name="srv1",
+        radius=0.058,
+        wheel_base=0.09,
+        max_speed=0.15,
+        mass=0.4,
+        motor_force=3.0,
+        ir_angles=_ring(8),
+        ir_range=0.08,
+        ir_exponent=2.0,
+        ir_aperture=math.radians(45.0),
+        description="SRV-1-like robot of the sorting experiments (000): 12.5 x 10.8 cm as a 11.6 cm disc, 15 cm/s",
+    ),
 }
 
 

@@ -13,6 +13,7 @@ is the only place that knows the batch layout.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pymunk
@@ -54,6 +55,8 @@ class PhysicsWorld:
         self._robot_bodies: list[pymunk.Body] = []
         self._control_bodies: list[pymunk.Body] = []
         self._object_bodies: list[pymunk.Body] = []
+        self.object_radii: list[float] = []  # bounding radius of each movable object, in object order
+        self.robot_hooks: list[Callable[[list[pymunk.Body]], None]] = []  # called with each batch of new robot bodies
         for obj in spec.objects:
             self._add_object(obj)
         self._get = batch.Buffer()
@@ -131,10 +134,12 @@ class PhysicsWorld:
         self.space.add(body, shape)
         self._floor_friction(body, obj.mass, lever)
         self._object_bodies.append(body)
+        self.object_radii.append(obj.bounding_radius)
         self._layout_dirty = True
 
     def add_robots(self, positions: np.ndarray, headings: np.ndarray) -> None:
         m = self.model
+        new: list[pymunk.Body] = []
         moment = pymunk.moment_for_circle(m.mass, 0, m.radius)
         for (x, y), a in zip(positions.tolist(), headings.tolist(), strict=True):
             control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
@@ -156,6 +161,9 @@ class PhysicsWorld:
             self.space.add(control, body, shape, pivot, gear)
             self._control_bodies.append(control)
             self._robot_bodies.append(body)
+            new.append(body)
+        for hook in self.robot_hooks:
+            hook(new)
         self._layout_dirty = True
 
     def remove_barrier(self, barrier_id: str) -> None:
@@ -193,6 +201,19 @@ class PhysicsWorld:
             self._refresh_layout()
         rows = self._state[self._object_rows]
         return rows[:, 1:3].copy(), rows[:, 0].copy()
+
+    def object_body(self, k: int) -> pymunk.Body:
+        """The body of movable object ``k`` (object order)."""
+        return self._object_bodies[k]
+
+    def place_objects(self, idx: np.ndarray, pos: np.ndarray) -> None:
+        """Teleport movable objects ``idx`` to ``pos`` (K, 2) at rest; takes
+        effect in the state read now and in the next ``step``."""
+        if self._layout_dirty:
+            self._refresh_layout()
+        rows = self._object_rows[idx]
+        self._state[rows, 1:3] = pos
+        self._state[rows, 3:6] = 0.0
 
     def step(self, forward: np.ndarray, turn: np.ndarray) -> None:
         """Drive every robot at ``forward`` (m/s) and ``turn`` (rad/s) for one

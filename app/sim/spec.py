@@ -131,6 +131,48 @@ class MovableObject(_Strict):
         return self.puck_radius if self.kind == "puck" else math.hypot(*self.box_size) / 2
 
 
+class PuckSet(_Strict):
+    """``count`` pucks of one type, placed uniformly at random on free floor
+    (clear of walls, obstacles, other objects and each other) before the
+    robots are placed. The type is ``colour`` (an int, 0-15), as on
+    ``MovableObject``; a world may hold several sets of the same colour."""
+
+    count: Annotated[int, Field(ge=1, le=5000)]
+    colour: Annotated[int, Field(ge=0, le=15)] = 0
+    radius: Annotated[float, Field(gt=0, le=0.5)] = 0.02
+    mass: Annotated[float, Field(gt=0, le=1000)] = 0.05
+    region: tuple[float, float, float, float] | None = None  # xmin, ymin, xmax, ymax
+
+
+class Gripper(_Strict):
+    """A gripper on every robot's front.
+
+    ``scoop``: the passive C-shaped gripper of Beckers, Holland & Deneubourg
+    (1994): two arms of ``depth`` reaching forward from the body at
+    ``width`` apart, each with an inward ``lip`` at its tip, as real pymunk
+    segments on the robot's body. It pushes pucks physically; its
+    microswitch reads the force the pucks exert on it.
+
+    ``carry``: a one-puck gripper (the camera robots of Vardy et al. 2014):
+    a pick takes a floor puck whose edge is within ``reach`` of the body's
+    front (within ``half_angle`` of the heading) off the floor; a drop puts
+    it back just in front of the body.
+
+    ``robots_push_pucks`` false lets robot bodies pass over pucks (the
+    agents of Deneubourg et al. 1990 walk over the items they sort; only
+    the gripper interacts with them).
+    """
+
+    kind: Literal["scoop", "carry"]
+    width: Annotated[float, Field(gt=0, le=1)] = 0.10
+    depth: Annotated[float, Field(gt=0, le=1)] = 0.05
+    lip: Annotated[float, Field(ge=0, le=0.5)] = 0.012
+    thickness: Annotated[float, Field(gt=0, le=0.05)] = 0.004
+    reach: Annotated[float, Field(ge=0, le=0.5)] = 0.02
+    half_angle: Annotated[float, Field(gt=0, le=math.pi)] = math.radians(35.0)
+    robots_push_pucks: bool = True
+
+
 class Placement(_Strict):
     """How robots are placed at the start: uniformly at random free places in
     ``region`` (default: the whole arena), or at the given ``positions``."""
@@ -156,6 +198,9 @@ class WorldSpec(_Strict):
     barriers: list[Barrier] = []
     zones: list[Zone] = []
     objects: list[MovableObject] = []
+    puck_sets: list[PuckSet] = []
+    gripper: Gripper | None = None
+    ir_sees_pucks: bool = True  # false: pucks are too low for the IR sensors (walls and robots only)
 
     @model_validator(mode="after")
     def _check(self) -> WorldSpec:
