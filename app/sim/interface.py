@@ -13,13 +13,16 @@ from typing import TYPE_CHECKING, Any, ClassVar, Protocol
 import numpy as np
 from pydantic import BaseModel
 
+from app.sim.camera import CameraView
 from app.sim.models import RobotModel
 from app.sim.sensors import Pairs
 
 if TYPE_CHECKING:
     from app.sim.simulation import Simulation
 
-SENSOR_NAMES = frozenset({"ir", "ir_robot", "sound", "neighbours", "ground"})
+SENSOR_NAMES = frozenset({"ir", "ir_robot", "sound", "neighbours", "ground",
+                          "puck_contact", "carrying", "scoop", "camera"})
+PUCK_SENSORS = frozenset({"puck_contact", "carrying", "scoop", "camera"})
 
 
 @dataclass
@@ -38,6 +41,12 @@ class Observation:
     sound: np.ndarray | None = None  # (N, 4) microphone readings
     neighbours: Pairs | None = None  # directed pairs with line of sight
     ground: np.ndarray | None = None  # (N,) zone index under the robot, -1 none
+    puck_contact: np.ndarray | None = None  # (N,) floor puck in the carry gripper's zone, -1 none
+    puck_contact_type: np.ndarray | None = None  # (N,) its type, -1 none
+    carrying: np.ndarray | None = None  # (N,) type of the puck carried, -1 none
+    scoop: np.ndarray | None = None  # (N,) microswitch: mean force of pucks on the scoop last step (N)
+    scoop_pucks: np.ndarray | None = None  # (N,) pucks touching the scoop last step
+    camera: CameraView | None = None  # floor pucks in each robot's view cone
 
     @property
     def n(self) -> int:
@@ -47,11 +56,14 @@ class Observation:
 @dataclass
 class Command:
     """Wheel speeds (m/s) for every robot, and optionally LED colours (N, 3) uint8.
-    The loop clamps speeds to the model's limits and stops dead robots."""
+    The loop clamps speeds to the model's limits and stops dead robots.
+    ``pick`` / ``drop`` (N,) bool work a carry gripper after the physics step."""
 
     left: np.ndarray
     right: np.ndarray
     led: np.ndarray | None = None
+    pick: np.ndarray | None = None
+    drop: np.ndarray | None = None
 
     @classmethod
     def from_forward_turn(cls, forward: np.ndarray, turn: np.ndarray, model: RobotModel,

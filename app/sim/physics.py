@@ -202,6 +202,15 @@ class PhysicsWorld:
         rows = self._state[self._object_rows]
         return rows[:, 1:3].copy(), rows[:, 0].copy()
 
+    def add_object(self, obj: MovableObject) -> None:
+        """Add a movable object after construction (random puck sets)."""
+        self._add_object(obj)
+
+    @property
+    def robot_bodies(self) -> list[pymunk.Body]:
+        """The robots' dynamic bodies, in swarm row order."""
+        return self._robot_bodies
+
     def object_body(self, k: int) -> pymunk.Body:
         """The body of movable object ``k`` (object order)."""
         return self._object_bodies[k]

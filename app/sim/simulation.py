@@ -17,14 +17,15 @@ import numpy as np
 from pydantic import BaseModel
 
 import app
-from app.sim import sensors
+from app.sim import camera, sensors
 from app.sim.commands import AddRobots, Command, KillRobots, RemoveBarrier, SetParams, describe
 from app.sim.geometry import build_static_geometry
-from app.sim.interface import Behaviour, Observation
+from app.sim.interface import PUCK_SENSORS, Behaviour, Observation
 from app.sim.models import get_model
 from app.sim.pair_index import PairIndex
 from app.sim.physics import PhysicsWorld
 from app.sim.placement import free_positions
+from app.sim.pucks import PuckWorld
 from app.sim.recorder import Recorder
 from app.sim.spec import MAX_ROBOTS, WorldSpec
 from app.sim.swarm import Swarm
@@ -85,9 +86,11 @@ class Simulation:
         self.barriers = [b.id for b in world.barriers]
         self.swarm = Swarm()
         self.pair_index = PairIndex()
+        # pucks (objects of kind "puck" and random puck sets), their types and the grippers;
         # pucks are round: IR sees them like robots (boxes are left to the box-pushing issue)
-        self._puck_rows = np.array([k for k, o in enumerate(world.objects) if o.kind == "puck"], dtype=np.intp)
-        self._puck_radii = np.array([world.objects[k].puck_radius for k in self._puck_rows])
+        self.pucks = PuckWorld(world, self.physics, self.geometry, self.rng_place, self.model, dt)
+        self._puck_rows = self.pucks.rows
+        self._puck_radii = self.pucks.radii
         self.step_count = 0
         self.timings = Timings()
         self.command_log: list[dict[str, Any]] = []
@@ -116,7 +119,7 @@ class Simulation:
     def _occupied(self) -> tuple[np.ndarray, np.ndarray]:
         """Centres and radii of the bodies a new robot must not overlap: robots and movable objects."""
         obj_pos, _ = self.physics.object_state()
-        obj_r = np.array([o.bounding_radius for o in self.world.objects])
+        obj_r = np.asarray(self.physics.object_radii, dtype=float)
         return (np.vstack([self.swarm.pos, obj_pos.reshape(-1, 2)]),
                 np.concatenate([np.full(self.swarm.n, self.model.radius), obj_r]))
 
@@ -192,8 +195,9 @@ class Simulation:
         want = self.behaviour.SENSORS
         if "ir" in want or "ir_robot" in want:
             pucks = None
-            if len(self._puck_rows):
-                pucks = (self.physics.object_state()[0][self._puck_rows], self._puck_radii)
+            if len(self._puck_rows) and self.world.ir_sees_pucks:
+                floor = self.pucks.on_floor  # a carried puck is in the gripper, not an obstacle
+                pucks = (self.physics.object_state()[0][self._puck_rows][floor], self._puck_radii[floor])
             obs.ir, obs.ir_robot = sensors.ir_proximity(
                 sw.pos, sw.heading, sw.alive, self.model, self.geometry, self.rng_sensors, extra_circles=pucks,
                 robot_channel="ir_robot" in want, index=self.pair_index)
@@ -204,7 +208,29 @@ class Simulation:
                                                      self.geometry.occluders, index=self.pair_index)
         if "ground" in want:
             obs.ground = sensors.ground(sw.pos, self.world.zones)
+        if want & PUCK_SENSORS:
+            self._observe_pucks(obs, want)
         return obs
+
+    def _observe_pucks(self, obs: Observation, want: frozenset[str]) -> None:
+        sw, pk = self.swarm, self.pucks
+        if "puck_contact" in want:
+            obs.puck_contact = np.where(sw.alive, pk.contact(sw.pos, sw.heading), -1)
+            obs.puck_contact_type = np.where(obs.puck_contact >= 0, pk.types[np.maximum(obs.puck_contact, 0)]
+                                             if pk.count else -1, -1)
+        if "carrying" in want:
+            obs.carrying = pk.carried_type(sw.carrying)
+        if "scoop" in want:
+            n = sw.n
+            obs.scoop = np.resize(pk.scoop_force, n) if len(pk.scoop_force) == n else np.zeros(n)
+            obs.scoop_pucks = np.resize(pk.scoop_pucks, n) if len(pk.scoop_pucks) == n else np.zeros(n, np.int64)
+        if "camera" in want:
+            if self.world.camera is None:
+                obs.camera = camera.empty_view()
+            else:
+                idx, ppos, ptype = pk.floor()
+                obs.camera = camera.view(sw.pos, sw.heading, sw.alive, idx, ppos, ptype, self.world.camera,
+                                         self.geometry.occluders)
 
     def step(self) -> None:
         t0 = time.perf_counter()
@@ -227,6 +253,8 @@ class Simulation:
         sw.travelled += sensors.norm(sw.pos - before)
         if cmd.led is not None:
             sw.led = np.where(sw.alive[:, None], cmd.led, 0).astype(np.uint8)
+        if self.pucks.gripper is not None:
+            self.pucks.after_physics(cmd, sw)
         self.step_count += 1
         self.behaviour.post_step(self, obs, self.mem, self.params, self.rng_world)
         if self.recorder.due(self.step_count):

@@ -173,6 +173,17 @@ class Gripper(_Strict):
     robots_push_pucks: bool = True
 
 
+class Camera(_Strict):
+    """A forward camera on every robot (the SRV-1's fisheye of Vardy et al.
+    2014): it sees floor pucks whose centre is within ``range`` and within
+    ``fov`` / 2 of the heading, with a clear line of sight past walls,
+    obstacles and barriers. Pixels are not rendered: each visible puck is one
+    blob, reported with its type, distance and bearing."""
+
+    fov: Annotated[float, Field(gt=0, le=2 * math.pi)] = math.radians(120.0)
+    range: Annotated[float, Field(gt=0, le=10)] = 0.6
+
+
 class Placement(_Strict):
     """How robots are placed at the start: uniformly at random free places in
     ``region`` (default: the whole arena), or at the given ``positions``."""
@@ -200,6 +211,7 @@ class WorldSpec(_Strict):
     objects: list[MovableObject] = []
     puck_sets: list[PuckSet] = []
     gripper: Gripper | None = None
+    camera: Camera | None = None
     ir_sees_pucks: bool = True  # false: pucks are too low for the IR sensors (walls and robots only)
 
     @model_validator(mode="after")
