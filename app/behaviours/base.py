@@ -4,10 +4,10 @@ behaviour file does not need to repeat, and shared helpers."""
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import TYPE_CHECKING, Annotated, Any, ClassVar
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, Field
 
 from app.sim.interface import Command, Observation
 
@@ -75,3 +75,45 @@ def steer(target: np.ndarray, speed: float, turn_in_place: float = math.pi / 3) 
 
 def led_by_state(state: np.ndarray, colours: tuple[tuple[int, int, int], ...]) -> np.ndarray:
     return np.asarray(colours, dtype=np.uint8)[state]
+
+
+# -- puck clustering and sorting (000): shared params and metrics --------------
+PUCK_METRICS = ("completion_pct", "time_to_threshold_s", "clusters", "clusters_t0", "clusters_t1", "clusters_t2",
+                "largest_cluster", "same_type_neighbours", "pucks_carried")
+MAX_REPORTED_TYPES = 3  # clusters_t0..t2
+
+
+class PuckMetricParams(BehaviourParams):
+    """Measurement settings shared by the puck behaviours (they change no behaviour)."""
+
+    cluster_distance: Annotated[float, Field(gt=0, le=1, description=(
+        "Centre distance (m) below which two pucks of one type are in one cluster (global map)"))] = 0.06
+    completion_threshold: Annotated[float, Field(gt=0, le=100, description=(
+        "Percentage completion (%) whose first crossing time_to_threshold_s reports"))] = 50.0
+
+
+def puck_metrics(sim: Simulation, mem: Any, params: PuckMetricParams) -> dict[str, float]:
+    """Percentage completion, clusters per type, the first time PC reached
+    the threshold (s, at the metric sampling resolution; -1 not yet; kept in
+    ``mem.reached_at``), the segregation measure and pucks carried."""
+    from app.sim import puck_metrics as pm
+
+    pk = sim.pucks
+    idx, pos, types = pk.floor()
+    n_types = pk.n_types
+    counts = np.bincount(pk.types, minlength=n_types)
+    sizes = pm.clusters_by_type(pos, types, params.cluster_distance, n_types)
+    pc = pm.percentage_completion(pos, types, params.cluster_distance, counts)
+    if pc >= params.completion_threshold and mem.reached_at < 0:
+        mem.reached_at = sim.time
+    out = {
+        "completion_pct": pc,
+        "time_to_threshold_s": float(mem.reached_at),
+        "clusters": float(sum(len(s) for s in sizes)),
+        "largest_cluster": float(max((s.max() for s in sizes if len(s)), default=0)),
+        "same_type_neighbours": pm.same_type_neighbour_fraction(pos, types, 2 * params.cluster_distance),
+        "pucks_carried": float(pk.count - len(idx)),
+    }
+    for t in range(MAX_REPORTED_TYPES):
+        out[f"clusters_t{t}"] = float(len(sizes[t])) if t < n_types else 0.0
+    return out
