@@ -111,7 +111,7 @@ def puck_metrics(sim: Simulation, mem: Any, params: PuckMetricParams) -> dict[st
         "time_to_threshold_s": float(mem.reached_at),
         "clusters": float(sum(len(s) for s in sizes)),
         "largest_cluster": float(max((s.max() for s in sizes if len(s)), default=0)),
-        "same_type_neighbours": pm.same_type_neighbour_fraction(pos, types, 2 * params.cluster_distance),
+        "same_type_neighbours": pm.same_type_neighbour_fraction(pos, types),
         "pucks_carried": float(pk.count - len(idx)),
     }
     for t in range(MAX_REPORTED_TYPES):

@@ -28,13 +28,14 @@ def percentage_completion(pos: np.ndarray, types: np.ndarray, threshold: float, 
     return 100.0 * float(np.mean(frac))
 
 
-def same_type_neighbour_fraction(pos: np.ndarray, types: np.ndarray, radius: float) -> float:
-    """Of the pairs of pucks with centres within ``radius``, the fraction of
-    one type: about sum_t (n_t / n)^2 for a random mix, 1 when every type
-    sits apart from the others (segregated). 1 when there are no pairs."""
-    if len(pos) < 2:
+def same_type_neighbour_fraction(pos: np.ndarray, types: np.ndarray, k: int = 3) -> float:
+    """Mean over pucks of the fraction of their ``k`` nearest pucks that
+    are of their own type: about sum_t (n_t / n)^2 for a random mix (0.5 for
+    two equal types), 1 when the types are segregated. 1 with one type."""
+    n = len(pos)
+    if n < 2:
         return 1.0
-    pairs = cKDTree(pos).query_pairs(radius, output_type="ndarray")
-    if len(pairs) == 0:
-        return 1.0
-    return float(np.mean(types[pairs[:, 0]] == types[pairs[:, 1]]))
+    k = min(k, n - 1)
+    _, nb = cKDTree(pos).query(pos, k=k + 1)
+    nb = np.asarray(nb).reshape(n, k + 1)[:, 1:]
+    return float(np.mean(types[nb] == types[:, None]))
