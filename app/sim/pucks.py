@@ -31,7 +31,7 @@ import numpy as np
 import pymunk
 from scipy.spatial import cKDTree
 
-from app.sim.geometry import StaticGeometry, point_segment_distance, points_in_polygon
+from app.sim.geometry import StaticGeometry, point_segment_distance, points_in_polygon, segments_cross
 from app.sim.models import RobotModel
 from app.sim.placement import free_positions
 from app.sim.spec import MovableObject, WorldSpec
@@ -48,6 +48,7 @@ CAT_PUCK = 0b10
 CARRIED = pymunk.ShapeFilter(categories=0, mask=0)  # a carried puck collides with nothing
 ON_FLOOR = pymunk.ShapeFilter(categories=CAT_PUCK)
 DROP_GAP = 0.003  # gap between the body and a dropped puck (m)
+DROP_ANGLES = np.array([0.0, 0.5, -0.5, 1.0, -1.0])  # where a drop may go, off the heading (rad), in order
 
 
 def scoop_segments(robot_radius: float, width: float, depth: float, lip: float) -> list[tuple[tuple[float, float],
@@ -246,25 +247,40 @@ class PuckWorld:
             self._shapes[k].filter = CARRIED
 
     def _drop(self, want: np.ndarray, swarm: Swarm) -> None:
+        """Drop where the puck fits: the first free spot just in front of the
+        body, straight ahead or up to DROP_ANGLES off to either side; no drop
+        if none is free (clear of surfaces, floor pucks and other robots)."""
         if not want.any():
             return
         rows = np.flatnonzero(want)
         k = swarm.carrying[rows]
         rad = self.radii[k]
-        h = swarm.heading[rows]
-        spot = swarm.pos[rows] + (self.model.radius + rad + DROP_GAP)[:, None] * np.stack([np.cos(h), np.sin(h)], 1)
-        # the spot must be on free floor: clear of walls, obstacles and (if they push pucks) other robots;
-        # it may overlap floor pucks, which the physics then pushes apart (a drop onto a pile)
-        ok = np.ones(len(rows), dtype=bool)
+        na = len(DROP_ANGLES)
+        rr = np.repeat(rows, na)
+        kk = np.repeat(k, na)
+        a = swarm.heading[rr] + np.tile(DROP_ANGLES, len(rows))
+        ahead = (self.model.radius + self.radii[kk] + DROP_GAP)[:, None]
+        spot = swarm.pos[rr] + ahead * np.stack([np.cos(a), np.sin(a)], axis=1)
+        ok = np.ones(len(rr), dtype=bool)
         segs = self.geometry.sensed
-        if len(segs):
-            ok &= point_segment_distance(spot, segs).min(axis=1) > rad
+        if len(segs):  # clear of every surface, and on this side of it (the line from the body crosses none)
+            ok &= point_segment_distance(spot, segs).min(axis=1) > self.radii[kk]
+            ok &= ~segments_cross(swarm.pos[rr], spot, segs)
         for poly in self.geometry.solids:
             ok &= ~points_in_polygon(spot, poly)
+        fidx, fpos, _ = self.floor()
+        if len(fidx):
+            d, _ = cKDTree(fpos).query(spot, k=1)
+            ok &= d > self.radii[kk] + float(self.radii[fidx].max())
         if self.gripper is not None and self.gripper.robots_push_pucks and swarm.n > 1:
-            hits = cKDTree(swarm.pos).query_ball_point(spot, self.model.radius + float(rad.max()))
-            ok &= np.array([all(j == r for j in h) for h, r in zip(hits, rows.tolist(), strict=True)])
-        rows, k, spot = rows[ok], k[ok], spot[ok]
+            d, j = cKDTree(swarm.pos).query(spot, k=2)
+            other = np.where(j[:, 0] == rr, d[:, 1], d[:, 0])
+            ok &= other > self.model.radius + self.radii[kk]
+        ok = ok.reshape(len(rows), na)
+        has = ok.any(axis=1)
+        first = np.argmax(ok, axis=1)
+        rows, k = rows[has], k[has]
+        spot = spot.reshape(len(ok), na, 2)[np.flatnonzero(has), first[has]]
         if len(rows) == 0:
             return
         self.physics.place_objects(self.rows[k], spot)
