@@ -83,7 +83,8 @@ class ProbSeekParams(PuckMetricParams):
     backup_steps: Annotated[int, Field(ge=0, le=1000, description="Steps reversing after the drop (DEPOSIT)")] = 8
     max_turn: Annotated[float, Field(ge=0, le=6.3, description="Largest random turn after a deposit (rad)")] = 3.14
     speed: Annotated[float, Field(gt=0, le=1, description="Wheel speed as a fraction of the model's top speed")] = 1.0
-    p_turn: Annotated[float, Field(ge=0, le=1, description="Probability per step of a random turn while scanning")] = 0.03
+    p_turn: Annotated[float, Field(ge=0, le=1, description=(
+        "Probability per step of a random turn while scanning"))] = 0.03
     max_turn_steps: Annotated[int, Field(ge=1, le=1000, description="Longest random turn while scanning (steps)")] = 10
     avoid_threshold: Annotated[float, Field(ge=0, le=1, description=(
         "IR reading above which a sector is blocked by a wall or robot (fraction of the IR range)"))] = 0.2
@@ -131,11 +132,13 @@ def vfh(desired: np.ndarray, obs: Observation, view: CameraView, lm: LocalMap, f
     ir_ang = np.asarray(m.ir_angles)
     reach = m.ir_aperture / 2 + math.pi / VFH_SECTORS
 
+    ir = obs.ir
+
     def blocked(angles: np.ndarray) -> np.ndarray:  # angles (N, K) -> (N, K) bool
-        hit = obs.ir > params.avoid_threshold  # (N, S)
+        hit = ir > params.avoid_threshold  # (N, S)
         off = np.abs((angles[:, :, None] - ir_ang[None, None, :] + np.pi) % (2 * np.pi) - np.pi)
         out = ((off <= reach) & hit[:, None, :]).any(axis=2)
-        close = (view.d < params.avoid_distance) & (lm.label != free_label[view.i]) if view.count else view.d > 0
+        close = (view.d < params.avoid_distance) & (lm.label != free_label[view.i])
         if close.any():
             e = np.flatnonzero(close)
             half = np.arcsin(np.minimum(1.0, (puck_radius + m.radius + 0.01) / np.maximum(view.d[e], 1e-6)))

@@ -142,7 +142,7 @@ def pick_per_robot(n: int, robot: np.ndarray, mask: np.ndarray, *keys: np.ndarra
     cand = np.flatnonzero(mask)
     if len(cand) == 0:
         return out
-    order = np.lexsort(tuple(k[cand] for k in reversed(keys)) + (robot[cand],))
+    order = np.lexsort((*(k[cand] for k in reversed(keys)), robot[cand]))
     cand = cand[order]
     rob = robot[cand]
     first = np.ones(len(cand), dtype=bool)

@@ -142,6 +142,7 @@ class PuckWorld:
         a, b = arbiter.shapes
         scoop, puck = (a, b) if a.collision_type == SCOOP_TYPE else (b, a)
         body = scoop.body
+        assert body is not None
         # the switch feels the push along the robot's heading (the pucks held and what they push)
         self._impulse[body] = self._impulse.get(body, 0.0) + abs(arbiter.total_impulse.dot(body.rotation_vector))
         self._touching.setdefault(body, set()).add(id(puck))
@@ -254,7 +255,6 @@ class PuckWorld:
             return
         rows = np.flatnonzero(want)
         k = swarm.carrying[rows]
-        rad = self.radii[k]
         na = len(DROP_ANGLES)
         rr = np.repeat(rows, na)
         kk = np.repeat(k, na)
@@ -276,11 +276,11 @@ class PuckWorld:
             d, j = cKDTree(swarm.pos).query(spot, k=2)
             other = np.where(j[:, 0] == rr, d[:, 1], d[:, 0])
             ok &= other > self.model.radius + self.radii[kk]
-        ok = ok.reshape(len(rows), na)
-        has = ok.any(axis=1)
-        first = np.argmax(ok, axis=1)
+        fits = ok.reshape(len(rows), na)
+        has = fits.any(axis=1)
+        first = np.argmax(fits, axis=1)
         rows, k = rows[has], k[has]
-        spot = spot.reshape(len(ok), na, 2)[np.flatnonzero(has), first[has]]
+        spot = spot.reshape(len(fits), na, 2)[np.flatnonzero(has), first[has]]
         if len(rows) == 0:
             return
         self.physics.place_objects(self.rows[k], spot)
