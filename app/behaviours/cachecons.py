@@ -193,7 +193,7 @@ class CacheCons(BaseBehaviour):
         small = pick_per_robot(n, lm.robot, ~own, lm.size, lm.nearest_d)
         p_pick = np.where(small >= 0, (params.K1 / (params.K1 + lm.size[np.maximum(small, 0)])) ** 2
                           if lm.count else 0.0, 0.0)
-        st[consider(small, lm, mem, p_pick, pu_s, rng)] = PU_TARGET
+        st[consider(small, lm, mem, p_pick, pu_s, rng, params.reconsider_steps)] = PU_TARGET
         changed = st != prev
         mem.timer[changed] = 0
         mem.considered[changed & (st != PU_TARGET)] = -1

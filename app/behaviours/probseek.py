@@ -7,9 +7,11 @@ considers depositing at the largest cluster of that type in view; empty,
 it considers picking from the smallest cluster in view. "Consider" is a
 probabilistic rule on the cluster's size s [O: the authors' code, digest
 A3]: accept a pick-up target with p_pick = (K1 / (K1 + s))^2, a deposit
-target with p_dep = (s / (K2 + s))^2. A candidate is considered once while
-it stays the candidate (a fresh draw every step would accept every
-candidate within a few steps and void the rule).
+target with p_dep = (s / (K2 + s))^2. How often is not given [R]: a
+candidate is considered when it becomes the candidate and again every
+``reconsider_steps`` while it stays one (a draw every step accepts even a
+lone puck within a few seconds; once per sighting starves the deposits,
+as small matching clusters are rarely accepted and rarely replaced).
 
 FSM (state names from the authors' simulator [O]; arcs from the notes):
 
@@ -82,6 +84,8 @@ class ProbSeekParams(PuckMetricParams):
         "Steps driving into the cluster before dropping (DEPOSIT)"))] = 3
     backup_steps: Annotated[int, Field(ge=0, le=1000, description="Steps reversing after the drop (DEPOSIT)")] = 8
     max_turn: Annotated[float, Field(ge=0, le=6.3, description="Largest random turn after a deposit (rad)")] = 3.14
+    reconsider_steps: Annotated[int, Field(ge=1, le=100000, description=(
+        "A rejected candidate cluster is considered again after this many steps while it stays the candidate"))] = 10
     speed: Annotated[float, Field(gt=0, le=1, description="Wheel speed as a fraction of the model's top speed")] = 1.0
     p_turn: Annotated[float, Field(ge=0, le=1, description=(
         "Probability per step of a random turn while scanning"))] = 0.03
@@ -98,6 +102,7 @@ class ProbSeekMemory(BehaviourMemory):
     target: np.ndarray  # puck index of the target (nearest member of the target cluster), -1 none
     timer: np.ndarray  # steps in the current state
     considered: np.ndarray  # puck index of the last candidate considered, -1 none
+    since: np.ndarray  # steps since that candidate was considered
     turn_left: np.ndarray
     turn_dir: np.ndarray
     deposits: int = 0
@@ -108,6 +113,7 @@ class ProbSeekMemory(BehaviourMemory):
 def init_memory(cls: type[ProbSeekMemory], n: int) -> ProbSeekMemory:
     return cls(state=np.full(n, PU_SCAN, dtype=np.int8), target=np.full(n, -1, dtype=np.int64),
                timer=np.zeros(n, dtype=np.int64), considered=np.full(n, -1, dtype=np.int64),
+               since=np.zeros(n, dtype=np.int64),
                turn_left=np.zeros(n, dtype=np.int64), turn_dir=np.ones(n))
 
 
@@ -170,14 +176,17 @@ def wander(mem: ProbSeekMemory, mask: np.ndarray, params: ProbSeekParams, rng: n
 
 
 def consider(cand: np.ndarray, lm: LocalMap, mem: ProbSeekMemory, p: np.ndarray, mask: np.ndarray,
-             rng: np.random.Generator) -> np.ndarray:
+             rng: np.random.Generator, reconsider: int) -> np.ndarray:
     """Robots (mask) with a candidate cluster ``cand`` (N,) (label, -1 none)
-    accept it with probability ``p`` (N,), once per candidate; returns the
-    accepted mask and sets ``mem.target`` to its nearest member."""
+    accept it with probability ``p`` (N,): when it becomes the candidate,
+    and again every ``reconsider`` steps while it stays the candidate;
+    returns the accepted mask and sets ``mem.target`` to its nearest member."""
     has = mask & (cand >= 0)
     nearest = np.where(has, lm.nearest[np.maximum(cand, 0)] if lm.count else -1, -1)
-    fresh = has & (nearest != mem.considered)
+    fresh = has & ((nearest != mem.considered) | (mem.since >= reconsider))
     mem.considered[mask] = np.where(has[mask], nearest[mask], -1)
+    mem.since[fresh] = 0
+    mem.since[mask & ~fresh] += 1
     accept = fresh & (rng.random(len(mask)) < p)
     mem.target[accept] = nearest[accept]
     return accept
@@ -261,13 +270,13 @@ class ProbSeek(BaseBehaviour):
         small = pick_per_robot(n, lm.robot, np.ones(lm.count, bool), lm.size, lm.nearest_d)
         p_pick = np.where(small >= 0, (params.K1 / (params.K1 + lm.size[np.maximum(small, 0)])) ** 2
                           if lm.count else 0.0, 0.0)
-        st[consider(small, lm, mem, p_pick, pu_s, rng)] = PU_TARGET
+        st[consider(small, lm, mem, p_pick, pu_s, rng, params.reconsider_steps)] = PU_TARGET
         de_s = (st == DE_SCAN) & (st == prev)
         match = lm.type == obs.carrying[lm.robot] if lm.count else np.zeros(0, bool)
         large = pick_per_robot(n, lm.robot, match, -lm.size, lm.nearest_d)
         p_dep = np.where(large >= 0, (lm.size[np.maximum(large, 0)] / (params.K2 + lm.size[np.maximum(large, 0)])) ** 2
                          if lm.count else 0.0, 0.0)
-        st[consider(large, lm, mem, p_dep, de_s, rng)] = DE_TARGET
+        st[consider(large, lm, mem, p_dep, de_s, rng, params.reconsider_steps)] = DE_TARGET
 
         changed = st != prev
         mem.timer[changed] = 0
