@@ -8,10 +8,12 @@ it considers picking from the smallest cluster in view. "Consider" is a
 probabilistic rule on the cluster's size s [O: the authors' code, digest
 A3]: accept a pick-up target with p_pick = (K1 / (K1 + s))^2, a deposit
 target with p_dep = (s / (K2 + s))^2. How often is not given [R]: a
-candidate is considered when it becomes the candidate and again every
-``reconsider_steps`` while it stays one (a draw every step accepts even a
-lone puck within a few seconds; once per sighting starves the deposits,
-as small matching clusters are rarely accepted and rarely replaced).
+candidate is considered when it becomes the candidate, and again every
+``reconsider_steps`` while it stays one (default: never, i.e. once per
+sighting; a draw every step would accept even a lone puck within a few
+seconds and void the rule). Measured over 3 seeds at 3000 steps,
+reconsidering every 10 steps gave more deposits but lower completion
+(1 type: 16.7% against 28.3%).
 
 FSM (state names from the authors' simulator [O]; arcs from the notes):
 
@@ -85,7 +87,8 @@ class ProbSeekParams(PuckMetricParams):
     backup_steps: Annotated[int, Field(ge=0, le=1000, description="Steps reversing after the drop (DEPOSIT)")] = 8
     max_turn: Annotated[float, Field(ge=0, le=6.3, description="Largest random turn after a deposit (rad)")] = 3.14
     reconsider_steps: Annotated[int, Field(ge=1, le=100000, description=(
-        "A rejected candidate cluster is considered again after this many steps while it stays the candidate"))] = 10
+        "A rejected candidate cluster is considered again after this many steps while it stays the candidate "
+        "(the default: once per sighting)"))] = 100000
     speed: Annotated[float, Field(gt=0, le=1, description="Wheel speed as a fraction of the model's top speed")] = 1.0
     p_turn: Annotated[float, Field(ge=0, le=1, description=(
         "Probability per step of a random turn while scanning"))] = 0.03

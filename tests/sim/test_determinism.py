@@ -5,7 +5,8 @@ import sys
 
 import pytest
 
-CASES = [("aggregation-strategy-1", 1500), ("aggregation-strategy-4", 1500), ("random-walk", 300)]
+CASES = [("aggregation-strategy-1", 1500), ("aggregation-strategy-4", 1500), ("random-walk", 300),
+         ("bhd-robots-3", 600), ("deneubourg-sorting", 600), ("cachecons-types-2", 600)]
 
 
 def _run(tmp_path, preset, steps, seed, tag):
