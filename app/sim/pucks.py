@@ -102,6 +102,7 @@ class PuckWorld:
         self._impulse: dict[pymunk.Body, float] = {}
         self._touching: dict[pymunk.Body, set[int]] = {}
         self._row_of: dict[pymunk.Body, int] = {}
+        self._bodies_seen: list[pymunk.Body] | None = None
         physics.robot_hooks.append(self._attach)
         if self.gripper is not None and self.gripper.kind == "scoop":
             physics.space.on_collision(SCOOP_TYPE, PUCK_TYPE, post_solve=self._on_scoop)
@@ -209,6 +210,7 @@ class PuckWorld:
             self._drop(np.asarray(cmd.drop, dtype=bool) & alive & (swarm.carrying >= 0), swarm)
         if cmd.pick is not None:
             self._pick(np.asarray(cmd.pick, dtype=bool) & alive & (swarm.carrying < 0), swarm)
+        self._release_orphans(swarm)
         carriers = np.flatnonzero(swarm.carrying >= 0) if n else np.zeros(0, dtype=np.intp)
         if len(carriers):
             k = swarm.carrying[carriers]
@@ -217,11 +219,29 @@ class PuckWorld:
             spot = swarm.pos[carriers] + ahead[:, None] * np.stack([np.cos(h), np.sin(h)], axis=1)
             self.physics.place_objects(self.rows[k], spot)
 
+    def _release_orphans(self, swarm: Swarm) -> None:
+        """A puck off the floor that no robot carries (its robot was removed
+        from the arena) goes back on the floor where it last rode."""
+        carried = swarm.carrying[swarm.carrying >= 0]
+        if int((~self.on_floor).sum()) == len(carried):
+            return
+        orphan = ~self.on_floor
+        orphan[carried] = False
+        idx = np.flatnonzero(orphan)
+        for j in idx.tolist():  # rare: only after robots are removed
+            self._shapes[j].filter = ON_FLOOR
+        self.on_floor |= orphan
+        # it rode ahead of its robot, perhaps over a wall: keep it inside the arena's rectangle
+        lim = np.asarray(self.geometry.half_size)[None, :] - self.radii[idx][:, None]
+        pos = self.positions()[idx]
+        self.physics.place_objects(self.rows[idx], np.clip(pos, -lim, lim))
+
     def _read_scoops(self, swarm: Swarm) -> None:
         n = swarm.n
         bodies = self.physics.robot_bodies
-        if len(self._row_of) != len(bodies):
-            self._row_of = {b: k for k, b in enumerate(bodies)}
+        if len(self._row_of) != len(bodies) or bodies is not self._bodies_seen:
+            self._row_of = {b: k for k, b in enumerate(bodies)}  # rebuilt only when robots come or go
+            self._bodies_seen = bodies
         force = np.zeros(n)
         count = np.zeros(n, dtype=np.int64)
         for body, imp in self._impulse.items():  # only robots whose scoop touched a puck

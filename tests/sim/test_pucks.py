@@ -251,3 +251,15 @@ def test_drop_goes_beside_a_puck_already_in_front_not_onto_it():
     p = sim.pucks.positions()
     assert np.hypot(*(p[0] - p[1])) >= 0.04
     assert np.hypot(*p[0]) == pytest.approx(0.081, abs=1e-6)  # at the body's front, turned to the side
+
+
+def test_a_puck_whose_carrier_is_gone_goes_back_on_the_floor():
+    sim = _carry_sim([(0.0, 0.0), (0.5, 0.5)], [0.0, 0.0], [{"kind": "puck", "center": (0.09, 0.0)}])
+    sim.pucks.after_physics(_cmd(2, pick=np.array([True, False])), sim.swarm)
+    assert sim.swarm.carrying.tolist() == [0, -1]
+    where = sim.pucks.positions()[0].copy()
+    sim.swarm.carrying[0] = -1  # as if robot 0 had been taken out of the arena with its row
+    sim.pucks.after_physics(_cmd(2), sim.swarm)
+    assert sim.pucks.on_floor.all()
+    assert sim.pucks.positions()[0] == pytest.approx(where)
+    assert sim.pucks.floor()[0].tolist() == [0]
