@@ -132,6 +132,8 @@ class ObjectPublic(BaseModel):
     x: float
     y: float
     angle: float
+    colour: int = Field(description="a puck's type")
+    on_floor: bool = Field(description="false while a robot carries it")
 
 
 class SnapshotPublic(BaseModel):

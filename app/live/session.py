@@ -45,7 +45,9 @@ class Snapshot:
     state: np.ndarray | None
     object_pos: np.ndarray
     object_angle: np.ndarray
-    object_kinds: tuple[str, ...]
+    object_kinds: tuple[str, ...]  # per object row: "puck" or "box" (puck sets' pucks follow world.objects)
+    object_colours: np.ndarray  # per object row: a puck's type / colour
+    object_on_floor: np.ndarray  # per object row: False while a robot carries it
     half_size: tuple[float, float]
     barriers: tuple[str, ...]
     status: str
@@ -268,12 +270,21 @@ class Session:
         with self.lock:
             sim, sw = self.sim, self.sim.swarm
             obj_pos, obj_angle = sim.physics.object_state()
+            kinds = [o.kind for o in sim.world.objects] + ["puck"] * (len(obj_pos) - len(sim.world.objects))
+            colours = np.array([o.colour for o in sim.world.objects] + [0] * (len(kinds) - len(sim.world.objects)),
+                               dtype=np.int64)
+            on_floor = np.ones(len(kinds), dtype=bool)
+            pucks = sim.pucks
+            if pucks.count:
+                colours[pucks.rows] = pucks.types
+                on_floor[pucks.rows] = pucks.on_floor
             state = getattr(sim.mem, "state", None)
             return Snapshot(
                 session_id=self.id, generation=self.generation, step=sim.step_count, time=sim.time,
                 ids=sw.ids.copy(), pos=sw.pos.copy(), heading=sw.heading.copy(), alive=sw.alive.copy(),
                 led=sw.led.copy(), state=None if state is None else np.asarray(state).copy(),
-                object_pos=obj_pos, object_angle=obj_angle, object_kinds=tuple(o.kind for o in sim.world.objects),
+                object_pos=obj_pos, object_angle=obj_angle, object_kinds=tuple(kinds), object_colours=colours,
+                object_on_floor=on_floor,
                 half_size=sim.half_size, barriers=tuple(sim.barriers), status=self.status,
             )
 

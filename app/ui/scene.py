@@ -10,7 +10,7 @@ import numpy as np
 import viser
 
 from app.live.session import Snapshot
-from app.sim.geometry import box_outline, circle_outline, closed_segments
+from app.sim.geometry import box_outline, circle_outline, closed_segments, rounded_rect
 from app.sim.simulation import Simulation
 from app.sim.spec import BoxObstacle, HollowCylinderObstacle
 from app.ui import meshes
@@ -55,8 +55,9 @@ class SessionScene:
         wall_h = 1.6 * self.height
         t = world.arena.wall_thickness
         sc.set_up_direction("+z")
-        sc.add_box("/world/floor", dimensions=(2 * hw + 2 * t, 2 * hh + 2 * t, 0.01), position=(0, 0, -0.005),
-                   color=FLOOR, receive_shadow=True, cast_shadow=False)
+        floor = rounded_rect(hw + t, hh + t, world.arena.corner_radius + t if world.arena.corner_radius else 0.0)
+        v, f = meshes.prism(floor if _signed_area(floor) > 0 else floor[::-1], -0.01, 0.0)
+        sc.add_mesh_simple("/world/floor", v, f, color=FLOOR, receive_shadow=True, cast_shadow=False)
         walls = geo.segments[geo.owner == -1]
         # the sensed segments are the inner surface: shift each slab out by half the wall thickness
         mid = (walls[:, 0:2] + walls[:, 2:4]) / 2
@@ -99,15 +100,16 @@ class SessionScene:
 
     def _build_objects(self, sim: Simulation) -> None:
         objs = sim.world.objects
-        pucks = [o for o in objs if o.kind == "puck"]
         boxes = [o for o in objs if o.kind == "box"]
-        self._puck_rows = np.array([k for k, o in enumerate(objs) if o.kind == "puck"], dtype=np.intp)
+        # pucks: the world's own and those of its random puck sets, in the physics object rows
+        self._puck_rows = np.asarray(sim.pucks.rows, dtype=np.intp)
         self._box_rows = np.array([k for k, o in enumerate(objs) if o.kind == "box"], dtype=np.intp)
         pos, angle = sim.physics.object_state()
-        if pucks:
+        if len(self._puck_rows):
             v, f = meshes.disc(1.0, 0.0, 1.0, 16)
-            scales = np.array([[o.puck_radius, o.puck_radius, 0.6 * self.height] for o in pucks], dtype=np.float32)
-            colours = linear(PUCK_COLOURS[np.array([o.colour for o in pucks]) % len(PUCK_COLOURS)])
+            radii = np.asarray(sim.pucks.radii, dtype=np.float32)
+            scales = np.column_stack([radii, radii, np.full(len(radii), 0.6 * self.height, np.float32)])
+            colours = linear(PUCK_COLOURS[np.asarray(sim.pucks.types) % len(PUCK_COLOURS)])
             self.pucks = self.scene.add_batched_meshes_simple(
                 "/world/pucks", v, f, batched_wxyzs=meshes.heading_quaternions(angle[self._puck_rows]),
                 batched_positions=_xyz(pos[self._puck_rows]), batched_scales=scales, batched_colors=colours,
@@ -143,7 +145,9 @@ class SessionScene:
                 self.robots.colors = colours
         self._last_colours = colours
         if self.pucks is not None and len(self._puck_rows):
-            self.pucks.batched_positions = _xyz(snap.object_pos[self._puck_rows])
+            puck_pos = _xyz(snap.object_pos[self._puck_rows])
+            puck_pos[~snap.object_on_floor[self._puck_rows], 2] = self.height  # carried: up in the gripper
+            self.pucks.batched_positions = puck_pos
             self.pucks.batched_wxyzs = meshes.heading_quaternions(snap.object_angle[self._puck_rows])
         if self.boxes is not None and len(self._box_rows):
             self.boxes.batched_positions = _xyz(snap.object_pos[self._box_rows])

@@ -235,3 +235,12 @@ def test_a_failing_behaviour_fails_its_session_and_the_others_keep_running(clien
     step = client.get(f"{API}/sessions/{good}").json()["step"]
     assert wait_for(lambda: client.get(f"{API}/sessions/{good}").json()["step"] > step)
     assert client.post(f"{API}/sessions/{bad}/reset").json()["status"] == "paused"  # a fresh run clears the failure
+
+
+def test_snapshot_lists_every_puck_with_its_type_puck_sets_included(client):
+    sid = new_session(client, "deneubourg-sorting")["id"]
+    client.post(f"{API}/sessions/{sid}/step", json={"n": 5})
+    objects = client.get(f"{API}/sessions/{sid}/snapshot").json()["objects"]
+    assert len(objects) == 60 and {o["kind"] for o in objects} == {"puck"}
+    assert sorted({o["colour"] for o in objects}) == [0, 1]
+    assert sum(o["colour"] == 1 for o in objects) == 30

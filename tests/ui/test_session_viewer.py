@@ -103,3 +103,16 @@ def test_clicking_the_floor_sets_a_flocking_goal():
     finally:
         viewer.close()
         manager.close()
+
+
+def test_the_scene_draws_every_puck_of_the_puck_sets():
+    settings = Settings()
+    manager = SessionManager(settings)
+    session = manager.create("cachecons-types-2", running=False)
+    viewer = SessionViewer(session, manager, settings, stream=False)
+    try:
+        viewer.frame()
+        assert viewer.scene.pucks is not None and len(viewer.scene._puck_rows) == session.sim.pucks.count == 60
+    finally:
+        viewer.close()
+        manager.close()

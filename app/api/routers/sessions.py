@@ -157,8 +157,9 @@ def snapshot(session: SessionDep) -> dict[str, Any]:
         "ids": s.ids.tolist(), "x": s.pos[:, 0].tolist(), "y": s.pos[:, 1].tolist(),
         "heading": s.heading.tolist(), "alive": s.alive.tolist(), "led": s.led.tolist(),
         "state": None if s.state is None else s.state.astype(int).tolist(),
-        "objects": [ObjectPublic(kind=k, x=float(p[0]), y=float(p[1]), angle=float(a))
-                    for k, p, a in zip(s.object_kinds, s.object_pos, s.object_angle, strict=True)],
+        "objects": [ObjectPublic(kind=k, x=float(p[0]), y=float(p[1]), angle=float(a), colour=int(c), on_floor=bool(f))
+                    for k, p, a, c, f in zip(s.object_kinds, s.object_pos, s.object_angle, s.object_colours,
+                                             s.object_on_floor, strict=True)],
         "barriers": list(s.barriers),
     }
 
