@@ -19,7 +19,8 @@ from app.sim.sensors import Pairs
 if TYPE_CHECKING:
     from app.sim.simulation import Simulation
 
-SENSOR_NAMES = frozenset({"ir", "ir_robot", "sound", "neighbours", "ground"})
+SENSOR_NAMES = frozenset({"ir", "ir_robot", "sound", "neighbours", "ground"}) | frozenset(
+    {"box_light", "goal_light", "touch", "idle_wheel"})  # the last four: app/sim/light.py
 
 
 @dataclass
@@ -38,6 +39,10 @@ class Observation:
     sound: np.ndarray | None = None  # (N, 4) microphone readings
     neighbours: Pairs | None = None  # directed pairs with line of sight
     ground: np.ndarray | None = None  # (N,) zone index under the robot, -1 none
+    box_light: np.ndarray | None = None  # (N, 2) left, right box photocells (ambient units)
+    goal_light: np.ndarray | None = None  # (N, 4) upward photocells FL, RL, RR, FR (ambient units)
+    touch: np.ndarray | None = None  # (N,) bool forward push switch
+    idle_wheel: np.ndarray | None = None  # (N,) ground speed along the heading (m/s)
 
     @property
     def n(self) -> int:

@@ -114,6 +114,30 @@ MODELS: dict[str, RobotModel] = {
         ir_aperture=math.radians(60.0),
         description="Jasmine-like micro-robot: 3 cm body, 10 cm/s, 6 IR sectors",
     ),
+    # Kube & Zhang's box-pushing micro-robots (004). The paper gives the
+    # sensors (2 forward IR obstacle sensors, a touch switch, 2 box
+    # photocells, 4 upward goal photocells, an idle wheel) but no size or
+    # speed. Size is a reading: 12 cm across, so that three fit on a side of
+    # the 16-inch box and ten find free spots round it (Fig. 5). Speed: the
+    # "1/8 inch and 2 degree" increments per 100 ms command read as a
+    # displacement give 3.2 cm/s, too slow to cross the 16 ft room in the
+    # two minutes of the experiments (digest B10), so they are read as the
+    # resolution and the top speed is 12 cm/s. Motor force 1.5 N: the heavy
+    # box is weighed against it (see app/sim/light.py, lit_box_mass).
+    "kube": RobotModel(
+        name="kube",
+        radius=0.06,
+        wheel_base=0.10,
+        max_speed=0.12,
+        mass=0.8,
+        motor_force=1.5,
+        ir_angles=(math.radians(20.0), math.radians(-20.0)),  # left, right
+        ir_range=0.15,
+        ir_exponent=1.0,
+        ir_aperture=math.radians(40.0),
+        ir_noise=0.02,
+        description="Kube & Zhang box-pushing robot (004): 12 cm, 12 cm/s, 2 forward IR sensors",
+    ),
     # Kilobot-like: 3.3 cm diameter, about 1 cm/s.
     "kilobot": RobotModel(
         name="kilobot",

@@ -200,6 +200,12 @@ class PhysicsWorld:
         rows = self._state[self._robot_rows]
         return rows[:, 1:3].copy(), rows[:, 0].copy()
 
+    def robot_velocity(self) -> np.ndarray:
+        """Linear velocities (N, 2) of the robot bodies, as a copy (what an idle wheel senses)."""
+        if self._layout_dirty:
+            self._refresh_layout()
+        return self._state[self._robot_rows, 3:5].copy()
+
     def object_state(self) -> tuple[np.ndarray, np.ndarray]:
         if self._layout_dirty:
             self._refresh_layout()

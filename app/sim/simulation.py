@@ -17,7 +17,7 @@ import numpy as np
 from pydantic import BaseModel
 
 import app
-from app.sim import sensors
+from app.sim import light, sensors
 from app.sim.commands import AddRobots, Command, KillRobots, RemoveBarrier, RemoveRobots, SetParams, describe
 from app.sim.fields import DensityGrid
 from app.sim.geometry import build_static_geometry
@@ -237,6 +237,8 @@ class Simulation:
                                                      self.geometry.occluders, index=self.pair_index)
         if "ground" in want:
             obs.ground = sensors.ground(sw.pos, self.world.zones)
+        if want & light.SENSORS:
+            light.sense(self, obs, want)
         return obs
 
     def step(self) -> None:
