@@ -81,7 +81,7 @@ class BoxPushingParams(BehaviourParams):
     turn_ratio: Annotated[float, Field(ge=0, le=1, description=(
         "Inner wheel speed in a turn, fraction of the outer (rotate = spin in place)"))] = 0.2
     p_turn: Annotated[float, Field(ge=0, le=1, description=(
-        "RANDOM-WALK: probability per step of starting a random rotation"))] = 0.05
+        "RANDOM-WALK: probability per step of starting a random rotation"))] = 0.01
     max_turn_steps: Annotated[int, Field(ge=1, le=1000, description=(
         "RANDOM-WALK: longest random rotation (steps)"))] = 12
     box_threshold: Annotated[float, Field(ge=1, le=1000, description=(
