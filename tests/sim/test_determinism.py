@@ -5,7 +5,8 @@ import sys
 
 import pytest
 
-CASES = [("aggregation-strategy-1", 1500), ("aggregation-strategy-4", 1500), ("random-walk", 300)]
+CASES = [("aggregation-strategy-1", 1500), ("aggregation-strategy-4", 1500), ("random-walk", 300),
+         ("box-pushing-room-16x10", 600)]
 
 
 def _run(tmp_path, preset, steps, seed, tag):

@@ -1,0 +1,69 @@
+"""Kube & Zhang's box-pushing findings (004, Sec. 4.3) on their presets, with
+the shortest runs in which each shows: two simulated minutes for locating the
+box, 150 s for pushing it. Medians over SEEDS runs."""
+
+from __future__ import annotations
+
+import statistics
+
+import pytest
+
+from app.batch import Job, run_many
+
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("box-pushing")]
+
+SEEDS = range(6)
+TWO_MINUTES = 1200  # steps of 0.1 s
+PUSH_STEPS = 1500
+
+
+@pytest.fixture(scope="module")
+def runs() -> dict[str, list[dict]]:
+    plan = [("box-pushing-fig5", SEEDS, TWO_MINUTES), ("box-pushing-room-20x18", SEEDS, TWO_MINUTES),
+            ("box-pushing-room-16x10", SEEDS, PUSH_STEPS), ("box-pushing-one-robot", range(3), PUSH_STEPS),
+            ("box-pushing-two-robots", range(3), PUSH_STEPS)]
+    jobs = [Job(p, s, steps) for p, seeds, steps in plan for s in seeds]
+    results = run_many(jobs)
+    return {p: [r for r in results if r["preset"] == p] for p, _, _ in plan}
+
+
+def finals(runs, preset: str, metric: str) -> list[float]:
+    return [round(r["final"][metric], 2) for r in runs[preset]]
+
+
+def test_fig5_ten_robots_find_the_box_and_spread_round_its_sides_in_two_minutes(runs, record_property):
+    contact = finals(runs, "box-pushing-fig5", "robots_in_contact")
+    sides = finals(runs, "box-pushing-fig5", "box_sides_occupied")
+    found = finals(runs, "box-pushing-fig5", "time_to_find_box_s")
+    record_property("robots at the box side after 120 s", contact)
+    record_property("box sides occupied after 120 s", sides)
+    record_property("first detection (s)", found)
+    assert all(0 <= t < 120 for t in found)
+    assert statistics.median(contact) >= 6  # most of the ten hold a spot on a box side
+    assert statistics.median(sides) >= 3  # latecomers moved on to free spots round the box
+    assert min(sides) >= 2
+
+
+def test_six_robots_locate_the_box_19_feet_away_in_under_two_minutes(runs, record_property):
+    found = finals(runs, "box-pushing-room-20x18", "time_to_find_box_s")
+    record_property("first detection in the 20 x 18 ft room (s, -1 = not found)", found)
+    # the paper: in each of three trials; here most runs of six (see README)
+    assert sum(0 < t < 120 for t in found) >= 5
+
+
+def test_one_or_two_robots_cannot_move_the_box(runs, record_property):
+    for preset in ("box-pushing-one-robot", "box-pushing-two-robots"):
+        moved = finals(runs, preset, "box_moved_m")
+        record_property(f"{preset}: box moved (m) in 150 s", moved)
+        assert max(moved) < 0.02, preset
+        assert all(t >= 0 for t in finals(runs, preset, "time_to_find_box_s")), preset  # they did reach it
+
+
+def test_ten_robots_move_the_box_toward_the_goal(runs, record_property):
+    toward = finals(runs, "box-pushing-room-16x10", "box_displacement_to_goal_m")
+    at_goal = finals(runs, "box-pushing-room-16x10", "time_to_goal_s")
+    record_property("box displacement toward the goal (m) in 150 s", toward)
+    record_property("time to goal (s, -1 = not reached)", at_goal)
+    assert min(toward) > 0.1
+    assert statistics.median(toward) > 0.5
+    assert sum(t > 0 for t in at_goal) >= 2
