@@ -19,8 +19,7 @@ from app.sim.sensors import Pairs
 if TYPE_CHECKING:
     from app.sim.simulation import Simulation
 
-SENSOR_NAMES = frozenset({"ir", "ir_robot", "sound", "neighbours", "ground"}) | frozenset(
-    {"box_light", "goal_light", "touch", "idle_wheel"})  # the last four: app/sim/light.py
+SENSOR_NAMES = frozenset({"ir", "ir_robot", "sound", "neighbours", "ground"})
 
 
 @dataclass
@@ -36,17 +35,22 @@ class Observation:
     alive: np.ndarray  # (N,) bool
     ir: np.ndarray | None = None  # (N, S) proximity in [0, 1], everything
     ir_robot: np.ndarray | None = None  # (N, S) proximity of alive robots only
-    sound: np.ndarray | None = None  # (N, 4) microphone readings
-    neighbours: Pairs | None = None  # directed pairs with line of sight
-    ground: np.ndarray | None = None  # (N,) zone index under the robot, -1 none
+    # app/sim/light.py (box pushing, cooperative transport):
     box_light: np.ndarray | None = None  # (N, 2) left, right box photocells (ambient units)
     goal_light: np.ndarray | None = None  # (N, 4) upward photocells FL, RL, RR, FR (ambient units)
     touch: np.ndarray | None = None  # (N,) bool forward push switch
     idle_wheel: np.ndarray | None = None  # (N,) ground speed along the heading (m/s)
+    red_camera: np.ndarray | None = None  # (N, 2) bearing (rad), distance (m, inf none) of the nearest red light
+    sound: np.ndarray | None = None  # (N, 4) microphone readings
+    neighbours: Pairs | None = None  # directed pairs with line of sight
+    ground: np.ndarray | None = None  # (N,) zone index under the robot, -1 none
 
     @property
     def n(self) -> int:
         return len(self.pos)
+
+
+SENSOR_NAMES = SENSOR_NAMES | frozenset({"box_light", "goal_light", "touch", "idle_wheel", "red_camera"})
 
 
 @dataclass

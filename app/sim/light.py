@@ -19,6 +19,12 @@
 - ``touch`` (N,) bool: the forward push microswitch, a bumper arc of
   ``TOUCH_ANGLES`` that closes when the robot presses on a box, a robot, a
   puck, a wall, an obstacle or a barrier (within ``TOUCH_GAP``).
+- ``red_camera`` (N, 2): what an s-bot's omnidirectional camera makes of red
+  light (cooperative transport, 001 Sec. 12.3.2): bearing (robot frame) and
+  distance to the surface of the nearest red source within
+  ``RED_CAMERA_RANGE`` (distance ``inf`` when none). Red sources: the
+  red-ringed objects to transport (movable objects of kind "puck") and
+  robots whose LEDs are red; walls, obstacles and barriers hide them.
 - ``idle_wheel`` (N,): the unpowered idle wheel's ground speed along the
   heading (m/s), from the body's real velocity: a robot whose wheels turn
   against a box that does not move reads ~0.
@@ -46,7 +52,7 @@ if TYPE_CHECKING:
     from app.sim.interface import Observation
     from app.sim.simulation import Simulation
 
-SENSORS = frozenset({"box_light", "goal_light", "touch", "idle_wheel"})
+SENSORS = frozenset({"box_light", "goal_light", "touch", "idle_wheel", "red_camera"})
 
 PHOTOCELL_ANGLES = (math.radians(15.0), math.radians(-15.0))  # left, right box photocells
 PHOTOCELL_HALF_FOV = math.radians(35.0)
@@ -57,6 +63,8 @@ GOAL_LIGHT_HEIGHT = 2.44  # m, eight feet
 GOAL_CELL_AZIMUTHS = (math.radians(45.0), math.radians(135.0), math.radians(-135.0), math.radians(-45.0))
 GOAL_CELL_TILT = math.radians(45.0)
 GOAL_LAMP = 20.0  # ambient units x m^2: straight below, a cell reads 1 + 20 cos(45 deg) / 2.44^2 = 3.4
+
+RED_CAMERA_RANGE = 1.5  # m
 
 TOUCH_ANGLES = (math.radians(-35.0), 0.0, math.radians(35.0))
 TOUCH_GAP = 0.005  # m
@@ -155,6 +163,55 @@ def idle_wheel(velocity: np.ndarray, heading: np.ndarray) -> np.ndarray:
     return velocity[:, 0] * np.cos(heading) + velocity[:, 1] * np.sin(heading)
 
 
+def red_camera(pos: np.ndarray, heading: np.ndarray, sources: np.ndarray, radii: np.ndarray,
+               self_index: np.ndarray | None = None, occluders: np.ndarray | None = None) -> np.ndarray:
+    """Bearing and distance (N, 2) to the nearest red source surface in range.
+
+    ``sources`` (K, 2) with ``radii`` (K,); ``self_index`` (K,) the robot row
+    of a source that is a robot (-1 for objects), so a robot does not see itself.
+    """
+    n = len(pos)
+    out = np.zeros((n, 2))
+    out[:, 1] = np.inf
+    if n == 0 or len(sources) == 0:
+        return out
+    tree = cKDTree(sources)
+    near = tree.query_ball_point(pos, RED_CAMERA_RANGE + float(radii.max()), return_sorted=False)
+    ii = np.repeat(np.arange(n), [len(x) for x in near])
+    if len(ii) == 0:
+        return out
+    jj = np.concatenate([np.asarray(x, dtype=np.intp) for x in near])
+    keep = ii != (self_index[jj] if self_index is not None else -1)
+    ii, jj = ii[keep], jj[keep]
+    delta = sources[jj] - pos[ii]
+    d = np.sqrt(np.einsum("ij,ij->i", delta, delta)) - radii[jj]
+    ok = d <= RED_CAMERA_RANGE
+    if occluders is not None and len(occluders) and ok.any():
+        ok[ok] = ~segments_cross(pos[ii[ok]], sources[jj[ok]], occluders)
+    ii, jj, d, delta = ii[ok], jj[ok], d[ok], delta[ok]
+    if len(ii) == 0:
+        return out
+    order = np.lexsort((d, ii))  # nearest first within each robot
+    ii, d, delta = ii[order], d[order], delta[order]
+    first = np.ones(len(ii), dtype=bool)
+    first[1:] = ii[1:] != ii[:-1]
+    rows = ii[first]
+    out[rows, 1] = np.maximum(d[first], 0.0)
+    out[rows, 0] = (np.arctan2(delta[first, 1], delta[first, 0]) - heading[rows] + np.pi) % (2 * np.pi) - np.pi
+    return out
+
+
+def red_sources(sim: Simulation) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Red light in the world: the pucks (red-ringed objects), then robots with red LEDs."""
+    rows = [k for k, o in enumerate(sim.world.objects) if o.kind == "puck"]
+    sw = sim.swarm
+    red = np.flatnonzero(sw.alive & (sw.led[:, 0] >= 200) & (sw.led[:, 1] < 100) & (sw.led[:, 2] < 100))
+    pos = np.vstack([sim.physics.object_state()[0][rows].reshape(-1, 2), sw.pos[red]])
+    radii = np.concatenate([[sim.world.objects[k].puck_radius for k in rows], np.full(len(red), sim.model.radius)])
+    index = np.concatenate([np.full(len(rows), -1, dtype=np.intp), red])
+    return pos, radii, index
+
+
 def box_lamps(sim: Simulation) -> np.ndarray:
     """Centres (B, 2) of the lit boxes (movable objects of kind "box")."""
     rows = [k for k, o in enumerate(sim.world.objects) if o.kind == "box"]
@@ -177,10 +234,12 @@ def sense(sim: Simulation, obs: Observation, want: frozenset[str]) -> None:
         obs.goal_light = goal_light(sw.pos, sw.heading, goal_lamps(sim))
     if "touch" in want:
         obs.touch = touch(sw.pos, sw.heading, sim.model, sim)
+    if "red_camera" in want:
+        obs.red_camera = red_camera(sw.pos, sw.heading, *red_sources(sim), occluders=sim.geometry.occluders)
     if "idle_wheel" in want:
         obs.idle_wheel = idle_wheel(sim.physics.robot_velocity(), sw.heading)
     if not sw.alive.all():
-        for name in ("box_light", "goal_light", "touch", "idle_wheel"):
+        for name in ("box_light", "goal_light", "touch", "idle_wheel", "red_camera"):
             arr = getattr(obs, name)
             if arr is not None:
                 arr[~sw.alive] = 0

@@ -138,6 +138,23 @@ MODELS: dict[str, RobotModel] = {
         ir_noise=0.02,
         description="Kube & Zhang box-pushing robot (004): 12 cm, 12 cm/s, 2 forward IR sensors",
     ),
+    # The swarm-bot s-bot at its real size, for cooperative transport (001
+    # Sec. 12.3.2, Gross et al.): about 12 cm across, a gripper on a turret,
+    # a ring of RGB LEDs, an omnidirectional camera, 15 IR proximity sensors.
+    # Speed and drive force are readings (the chapter gives none): 10 cm/s, 1 N.
+    "swarmbot": RobotModel(
+        name="swarmbot",
+        radius=0.058,
+        wheel_base=0.08,
+        max_speed=0.10,
+        mass=0.66,
+        motor_force=1.0,
+        ir_angles=_ring(15),
+        ir_range=0.10,
+        ir_exponent=2.0,
+        ir_aperture=2.0 * math.pi / 15,
+        description="s-bot at full size for cooperative transport (001 Sec. 12.3.2): 11.6 cm, 10 cm/s, gripper",
+    ),
     # Kilobot-like: 3.3 cm diameter, about 1 cm/s.
     "kilobot": RobotModel(
         name="kilobot",

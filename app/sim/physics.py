@@ -170,6 +170,33 @@ class PhysicsWorld:
         self._control_bodies = [b for k, b in enumerate(self._control_bodies) if k not in drop]
         self._layout_dirty = True
 
+    def attach(self, robot: int, *, to_robot: int | None = None, to_object: int | None = None,
+               max_force: float = 50.0) -> pymunk.Constraint:
+        """Grip: pin robot row ``robot``'s centre to another robot or a movable
+        object where it is now; the robot can still turn on the spot (a
+        gripper on a turret, as the s-bot's). Returns the joint, for ``detach``."""
+        body = self._robot_bodies[robot]
+        other = self._robot_bodies[to_robot] if to_robot is not None else self._object_bodies[int(to_object or 0)]
+        joint = pymunk.PivotJoint(body, other, body.position)
+        joint.max_force = max_force
+        self.space.add(joint)
+        return joint
+
+    def detach(self, joint: pymunk.Constraint) -> None:
+        """Release a grip (a no-op if the joint went with a removed robot)."""
+        if joint in self.space.constraints:
+            self.space.remove(joint)
+
+    def place_object(self, k: int, position: tuple[float, float]) -> None:
+        """Put movable object ``k`` at ``position``, at rest (a world rule's respawn)."""
+        body = self._object_bodies[k]
+        body.position = position
+        body.velocity = (0.0, 0.0)
+        body.angular_velocity = 0.0
+        self.space.reindex_shapes_for_body(body)
+        if not self._layout_dirty:
+            self._read()
+
     def remove_barrier(self, barrier_id: str) -> None:
         shape = self.barrier_shapes.pop(barrier_id)
         self.space.remove(shape)

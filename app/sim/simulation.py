@@ -235,10 +235,10 @@ class Simulation:
         if "neighbours" in want:
             obs.neighbours = sensors.neighbour_pairs(sw.pos, sw.alive, self.behaviour.neighbour_range(self.params),
                                                      self.geometry.occluders, index=self.pair_index)
-        if "ground" in want:
-            obs.ground = sensors.ground(sw.pos, self.world.zones)
         if want & light.SENSORS:
             light.sense(self, obs, want)
+        if "ground" in want:
+            obs.ground = sensors.ground(sw.pos, self.world.zones)
         return obs
 
     def step(self) -> None:
