@@ -1,6 +1,8 @@
-"""Kube & Zhang's box-pushing findings (004, Sec. 4.3) on their presets, with
-the shortest runs in which each shows: two simulated minutes for locating the
-box, 150 s for pushing it. Medians over SEEDS runs."""
+"""Physical cooperation on its presets, with the shortest runs in which each
+finding shows: Kube & Zhang's box pushing (004, Sec. 4.3; two simulated
+minutes for locating the box, 150 s for pushing it) and cooperative
+transport (001 Sec. 12.3.2; one minute). All runs go in one batch on the
+process pool."""
 
 from __future__ import annotations
 
@@ -15,13 +17,15 @@ pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("box-pushing")]
 SEEDS = range(6)
 TWO_MINUTES = 1200  # steps of 0.1 s
 PUSH_STEPS = 1500
+TRANSPORT_STEPS = 600
 
 
 @pytest.fixture(scope="module")
 def runs() -> dict[str, list[dict]]:
     plan = [("box-pushing-fig5", SEEDS, TWO_MINUTES), ("box-pushing-room-20x18", SEEDS, TWO_MINUTES),
             ("box-pushing-room-16x10", SEEDS, PUSH_STEPS), ("box-pushing-one-robot", range(3), PUSH_STEPS),
-            ("box-pushing-two-robots", range(3), PUSH_STEPS)]
+            ("box-pushing-two-robots", range(3), PUSH_STEPS), ("cooperative-transport", range(4), TRANSPORT_STEPS),
+            ("cooperative-transport-one-robot", range(3), TRANSPORT_STEPS)]
     jobs = [Job(p, s, steps) for p, seeds, steps in plan for s in seeds]
     results = run_many(jobs)
     return {p: [r for r in results if r["preset"] == p] for p, _, _ in plan}
@@ -67,3 +71,15 @@ def test_ten_robots_move_the_box_toward_the_goal(runs, record_property):
     assert min(toward) > 0.1
     assert statistics.median(toward) > 0.5
     assert sum(t > 0 for t in at_goal) >= 2
+
+
+def test_a_group_transports_the_object_to_the_nest_one_robot_cannot(runs, record_property):
+    group = finals(runs, "cooperative-transport", "objects_transported")
+    first = finals(runs, "cooperative-transport", "time_to_nest_s")
+    alone = finals(runs, "cooperative-transport-one-robot", "object_moved_m")
+    record_property("8 s-bots: objects transported in 60 s", group)
+    record_property("8 s-bots: first delivery (s)", first)
+    record_property("1 s-bot: object moved (m) in 60 s", alone)
+    assert all(k >= 1 for k in group)
+    assert max(alone) < 0.01
+    assert all(g >= 1 for g in finals(runs, "cooperative-transport-one-robot", "grips"))  # it did grip
