@@ -15,6 +15,7 @@ ZONE_COLOURS = {
     "dock": (90, 170, 250),
     "sticky": (200, 120, 200),
     "light": (255, 250, 180),
+    "stick": (120, 70, 30),
 }
 
 PUCK_COLOURS = np.array([
