@@ -84,7 +84,7 @@ class Barrier(_Strict):
     thickness: Annotated[float, Field(gt=0, le=1)] = 0.01
 
 
-ZoneKind = Literal["nest", "dump", "dirt", "dock", "sticky", "light", "stick"]  # stick: a stick in a hole (stick pulling)
+ZoneKind = Literal["nest", "dump", "dirt", "dock", "sticky", "light", "stick"]  # stick: a stick in its hole
 
 
 class Zone(_Strict):

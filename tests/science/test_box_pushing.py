@@ -1,7 +1,8 @@
 """Physical cooperation on its presets, with the shortest runs in which each
 finding shows: Kube & Zhang's box pushing (004, Sec. 4.3; two simulated
 minutes for locating the box, 150 s for pushing it) and cooperative
-transport (001 Sec. 12.3.2; one minute). All runs go in one batch on the
+transport (001 Sec. 12.3.2; one minute) and stick pulling (001 Sec.
+12.3.2; five minutes per gripping time). All runs go in one batch on the
 process pool."""
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ SEEDS = range(6)
 TWO_MINUTES = 1200  # steps of 0.1 s
 PUSH_STEPS = 1500
 TRANSPORT_STEPS = 600
+STICK_STEPS = 3000
+GRIP_TIMES = (1.0, 20.0, 1e6)  # s: too short, medium, endless
 
 
 @pytest.fixture(scope="module")
@@ -25,10 +28,15 @@ def runs() -> dict[str, list[dict]]:
     plan = [("box-pushing-fig5", SEEDS, TWO_MINUTES), ("box-pushing-room-20x18", SEEDS, TWO_MINUTES),
             ("box-pushing-room-16x10", SEEDS, PUSH_STEPS), ("box-pushing-one-robot", range(3), PUSH_STEPS),
             ("box-pushing-two-robots", range(3), PUSH_STEPS), ("cooperative-transport", range(4), TRANSPORT_STEPS),
-            ("cooperative-transport-one-robot", range(3), TRANSPORT_STEPS)]
+            ("cooperative-transport-one-robot", range(3), TRANSPORT_STEPS),
+            ("stick-pulling-one-robot", range(2), STICK_STEPS)]
     jobs = [Job(p, s, steps) for p, seeds, steps in plan for s in seeds]
+    jobs += [Job("stick-pulling", s, STICK_STEPS, {"grip_time": g}) for g in GRIP_TIMES for s in range(4)]
     results = run_many(jobs)
-    return {p: [r for r in results if r["preset"] == p] for p, _, _ in plan}
+    out = {p: [r for r in results if r["preset"] == p] for p, _, _ in plan}
+    for g in GRIP_TIMES:
+        out[f"stick-pulling@{g:g}"] = [r for r in results if r["overrides"].get("grip_time") == g]
+    return out
 
 
 def finals(runs, preset: str, metric: str) -> list[float]:
@@ -83,3 +91,19 @@ def test_a_group_transports_the_object_to_the_nest_one_robot_cannot(runs, record
     assert all(k >= 1 for k in group)
     assert max(alone) < 0.01
     assert all(g >= 1 for g in finals(runs, "cooperative-transport-one-robot", "grips"))  # it did grip
+
+
+def test_stick_pulling_rate_depends_on_the_gripping_time_and_needs_two_robots(runs, record_property):
+    rate = {g: finals(runs, f"stick-pulling@{g:g}", "pulled_per_minute") for g in GRIP_TIMES}
+    record_property("sticks pulled per minute by gripping time (4 robots, 4 sticks, 5 min)",
+                    {f"{g:g} s": v for g, v in rate.items()})
+    med = {g: statistics.median(v) for g, v in rate.items()}
+    alone = finals(runs, "stick-pulling-one-robot", "sticks_pulled")
+    record_property("one robot: sticks pulled, time-outs in 5 min",
+                    list(zip(alone, finals(runs, "stick-pulling-one-robot", "timeouts"), strict=True)))
+    # collaboration happens: a lone robot lifts sticks and times out, never pulls one; teams do
+    assert alone == [0.0, 0.0] and min(finals(runs, "stick-pulling-one-robot", "timeouts")) >= 3
+    assert all(c > 0 for c in finals(runs, "stick-pulling@20", "collaborations"))
+    assert med[20.0] >= 1.0
+    assert med[20.0] > 2 * med[1.0]  # too short a wait: the helper rarely arrives in time
+    assert med[20.0] > 3 * med[1e6]  # an endless wait: four robots end up each holding one of four sticks
