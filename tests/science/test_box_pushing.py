@@ -32,10 +32,13 @@ def runs() -> dict[str, list[dict]]:
             ("stick-pulling-one-robot", range(2), STICK_STEPS)]
     jobs = [Job(p, s, steps) for p, seeds, steps in plan for s in seeds]
     jobs += [Job("stick-pulling", s, STICK_STEPS, {"grip_time": g}) for g in GRIP_TIMES for s in range(4)]
+    jobs += [Job("stick-pulling-six-robots", s, STICK_STEPS, {"grip_time": 1e6}) for s in range(3)]
     results = run_many(jobs)
     out = {p: [r for r in results if r["preset"] == p] for p, _, _ in plan}
+    out["stick-pulling-six-robots"] = [r for r in results if r["preset"] == "stick-pulling-six-robots"]
     for g in GRIP_TIMES:
-        out[f"stick-pulling@{g:g}"] = [r for r in results if r["overrides"].get("grip_time") == g]
+        out[f"stick-pulling@{g:g}"] = [r for r in results
+                                       if r["preset"] == "stick-pulling" and r["overrides"].get("grip_time") == g]
     return out
 
 
@@ -107,3 +110,11 @@ def test_stick_pulling_rate_depends_on_the_gripping_time_and_needs_two_robots(ru
     assert med[20.0] >= 1.0
     assert med[20.0] > 2 * med[1.0]  # too short a wait: the helper rarely arrives in time
     assert med[20.0] > 3 * med[1e6]  # an endless wait: four robots end up each holding one of four sticks
+
+
+def test_stick_pulling_with_more_robots_than_sticks_survives_an_endless_wait(runs, record_property):
+    six = finals(runs, "stick-pulling-six-robots", "pulled_per_minute")
+    four = finals(runs, "stick-pulling@1e+06", "pulled_per_minute")
+    record_property("endless gripping time, sticks per minute: 6 robots / 4 robots", (six, four))
+    assert statistics.median(six) >= 2.0
+    assert statistics.median(six) > 5 * max(statistics.median(four), 0.1)
