@@ -6,7 +6,7 @@ import sys
 import pytest
 
 CASES = [("aggregation-strategy-1", 1500), ("aggregation-strategy-4", 1500), ("random-walk", 300),
-         ("box-pushing-room-16x10", 600)]
+         ("box-pushing-room-16x10", 600), ("cooperative-transport", 400), ("stick-pulling", 600)]
 
 
 def _run(tmp_path, preset, steps, seed, tag):
