@@ -38,7 +38,10 @@ threshold. Fixed-priority arbitration: each behaviour writes the actuator
 variables in turn and the last write wins (RANDOM-WALK or SEEK-*, then
 AVOID, then CONTACT); "idle" writes nothing. Pushing controllers ignore the
 obstacle sensors. Turn = forward arc (inner wheel at ``turn_ratio``),
-rotate = spin in place.
+rotate = spin in place. CONTACT keeps the rotation it chose (Table 1) until
+neither near bit is on: read command by command, a robot pressed between a
+wall and other robots alternated left- and right-rotate for ever (five of
+six robots of one 20 x 18 ft run sat in the start corner for two minutes).
 
 Readings (ours, the paper leaves them open): SEEK-GOAL's L/R come from pairs
 of the square of upward cells compared against each other: L when the left
@@ -120,6 +123,7 @@ class BoxPushingMemory(BehaviourMemory):
     release: np.ndarray  # release steps still to do (> 0: backing away, then turning)
     release_turn: np.ndarray  # steps of the random turn after backing away
     found: np.ndarray  # bool: has seen the box at least once
+    contact_dir: np.ndarray  # CONTACT's latched rotation: +1 left, -1 right, 0 not in contact
     contact: np.ndarray  # bool: ?box-contact this step
     releases: int = 0
     first_found_s: float = -1.0
@@ -216,7 +220,7 @@ class BoxPushing(BaseBehaviour):
             subtask=np.full(n, FIND_BOX, dtype=np.int8), turn_left=np.zeros(n, dtype=np.int64),
             turn_dir=np.ones(n), push_speed=np.full(n, params.push_speed_start), stalled=np.zeros(n, dtype=np.int64),
             release=np.zeros(n, dtype=np.int64), release_turn=np.zeros(n, dtype=np.int64),
-            found=np.zeros(n, dtype=bool), contact=np.zeros(n, dtype=bool))
+            found=np.zeros(n, dtype=bool), contact=np.zeros(n, dtype=bool), contact_dir=np.zeros(n, dtype=np.int8))
 
     def step(self, obs: Observation, mem: BoxPushingMemory, p: BoxPushingParams,
              rng: np.random.Generator) -> Command:
@@ -255,7 +259,12 @@ class BoxPushing(BaseBehaviour):
         # AVOID, then CONTACT, in the two searching subtasks
         searching = (st == FIND_BOX) | (st == MOVE_TO_BOX)
         _write(cmd, _table(c["l_avoid"], c["r_avoid"], "avoid"), searching)
-        _write(cmd, _table(c["l_contact"], c["r_contact"], "contact"), searching)
+        near = _table(c["l_contact"], c["r_contact"], "contact")
+        fresh = (near != IDLE) & (mem.contact_dir == 0)
+        mem.contact_dir[fresh] = np.where(near[fresh] == LEFT_ROTATE, 1, -1)
+        mem.contact_dir[near == IDLE] = 0
+        near[near != IDLE] = np.where(mem.contact_dir[near != IDLE] > 0, LEFT_ROTATE, RIGHT_ROTATE)
+        _write(cmd, near, searching)
 
         # PUSH: forward, raising the speed until motion is sensed (obstacle sensors ignored)
         push = st == PUSH

@@ -1,6 +1,6 @@
 """Physical cooperation on its presets, with the shortest runs in which each
 finding shows: Kube & Zhang's box pushing (004, Sec. 4.3; two simulated
-minutes for locating the box, 150 s for pushing it) and cooperative
+minutes for locating the box, five for pushing it) and cooperative
 transport (001 Sec. 12.3.2; one minute) and stick pulling (001 Sec.
 12.3.2; five minutes per gripping time). All runs go in one batch on the
 process pool."""
@@ -17,7 +17,7 @@ pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("box-pushing")]
 
 SEEDS = range(6)
 TWO_MINUTES = 1200  # steps of 0.1 s
-PUSH_STEPS = 1500
+PUSH_STEPS = 3000  # five minutes: in 150 s half the runs were still waiting for three pushers on the right side
 TRANSPORT_STEPS = 600
 STICK_STEPS = 3000
 GRIP_TIMES = (1.0, 20.0, 1e6)  # s: too short, medium, endless
@@ -62,14 +62,14 @@ def test_fig5_ten_robots_find_the_box_and_spread_round_its_sides_in_two_minutes(
 def test_six_robots_locate_the_box_19_feet_away_in_under_two_minutes(runs, record_property):
     found = finals(runs, "box-pushing-room-20x18", "time_to_find_box_s")
     record_property("first detection in the 20 x 18 ft room (s, -1 = not found)", found)
-    # the paper: in each of three trials; here most runs of six (see README)
-    assert sum(0 < t < 120 for t in found) >= 5
+    # the paper: "in each of the three trials"
+    assert all(0 < t < 120 for t in found)
 
 
 def test_one_or_two_robots_cannot_move_the_box(runs, record_property):
     for preset in ("box-pushing-one-robot", "box-pushing-two-robots"):
         moved = finals(runs, preset, "box_moved_m")
-        record_property(f"{preset}: box moved (m) in 150 s", moved)
+        record_property(f"{preset}: box moved (m) in 300 s", moved)
         assert max(moved) < 0.02, preset
         assert all(t >= 0 for t in finals(runs, preset, "time_to_find_box_s")), preset  # they did reach it
 
@@ -77,11 +77,11 @@ def test_one_or_two_robots_cannot_move_the_box(runs, record_property):
 def test_ten_robots_move_the_box_toward_the_goal(runs, record_property):
     toward = finals(runs, "box-pushing-room-16x10", "box_displacement_to_goal_m")
     at_goal = finals(runs, "box-pushing-room-16x10", "time_to_goal_s")
-    record_property("box displacement toward the goal (m) in 150 s", toward)
+    record_property("box displacement toward the goal (m) in 300 s", toward)
     record_property("time to goal (s, -1 = not reached)", at_goal)
-    assert min(toward) > 0.1
-    assert statistics.median(toward) > 0.5
-    assert sum(t > 0 for t in at_goal) >= 2
+    assert min(toward) > 0.3
+    assert statistics.median(toward) > 1.0  # of the 1.6 m from the start to the goal light
+    assert sum(t > 0 for t in at_goal) >= 4
 
 
 def test_a_group_transports_the_object_to_the_nest_one_robot_cannot(runs, record_property):
