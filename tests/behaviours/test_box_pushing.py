@@ -133,3 +133,23 @@ def test_a_pusher_with_the_goal_behind_lets_go():
     sim = _sim([(x, -0.13), (x, 0.0), (x, 0.13)], [0.0, 0.0, 0.0], goal_at=(-1.8, 0.0), steps=60)
     assert sim.mem.releases >= 2
     assert sim.metrics()["box_displacement_to_goal_m"] < 0.1
+
+
+def _obs(ir, step=0):
+    from app.sim.interface import Observation
+
+    n = len(ir)
+    return Observation(step=step, time=step * 0.1, dt=0.1, model=KUBE, pos=np.zeros((n, 2)), heading=np.zeros(n),
+                       alive=np.ones(n, bool), ir=np.asarray(ir, float), box_light=np.ones((n, 2)),
+                       goal_light=np.ones((n, 4)), touch=np.zeros(n, bool), idle_wheel=np.zeros(n))
+
+
+def test_contact_keeps_its_rotation_until_the_near_bits_clear():
+    b, p, rng = BoxPushing(), BoxPushingParams(p_turn=0.0), np.random.default_rng(0)
+    mem = b.init(1, p, rng)
+    spins = []
+    for k, ir in enumerate([(0.9, 0.85), (0.7, 0.9), (0.85, 0.7), (0.1, 0.1), (0.7, 0.9)]):
+        cmd = b.step(_obs([ir], k), mem, p, rng)
+        spins.append(float(np.sign(cmd.right[0] - cmd.left[0])))
+    # 11 -> right-rotate, held through 01 and 10; free; then 01 -> left-rotate afresh
+    assert spins == [-1.0, -1.0, -1.0, 0.0, 1.0]
