@@ -22,7 +22,8 @@ if TYPE_CHECKING:
     from app.sim.simulation import Simulation
 
 SENSOR_NAMES = frozenset({"ir", "ir_robot", "sound", "neighbours", "ground", "messages",
-                          "puck_contact", "carrying", "scoop", "camera"})
+                          "puck_contact", "carrying", "scoop", "camera",
+                          "box_light", "goal_light", "touch", "idle_wheel", "red_camera"})
 PUCK_SENSORS = frozenset({"puck_contact", "carrying", "scoop", "camera"})
 
 
@@ -39,6 +40,12 @@ class Observation:
     alive: np.ndarray  # (N,) bool
     ir: np.ndarray | None = None  # (N, S) proximity in [0, 1], everything
     ir_robot: np.ndarray | None = None  # (N, S) proximity of alive robots only
+    # app/sim/light.py (box pushing, cooperative transport):
+    box_light: np.ndarray | None = None  # (N, 2) left, right box photocells (ambient units)
+    goal_light: np.ndarray | None = None  # (N, 4) upward photocells FL, RL, RR, FR (ambient units)
+    touch: np.ndarray | None = None  # (N,) bool forward push switch
+    idle_wheel: np.ndarray | None = None  # (N,) ground speed along the heading (m/s)
+    red_camera: np.ndarray | None = None  # (N, 2) bearing (rad), distance (m, inf none) of the nearest red light
     sound: np.ndarray | None = None  # (N, 4) microphone readings
     neighbours: Pairs | None = None  # directed pairs with line of sight
     ground: np.ndarray | None = None  # (N,) zone index under the robot, -1 none

@@ -17,7 +17,7 @@ import numpy as np
 from pydantic import BaseModel
 
 import app
-from app.sim import camera, sensors
+from app.sim import camera, light, sensors
 from app.sim.commands import AddRobots, Command, KillRobots, RemoveBarrier, RemoveRobots, SetParams, describe
 from app.sim.fields import DensityGrid
 from app.sim.geometry import build_static_geometry
@@ -240,6 +240,8 @@ class Simulation:
         if "neighbours" in want:
             obs.neighbours = sensors.neighbour_pairs(sw.pos, sw.alive, self.behaviour.neighbour_range(self.params),
                                                      self.geometry.occluders, index=self.pair_index)
+        if want & light.SENSORS:
+            light.sense(self, obs, want)
         if "ground" in want:
             obs.ground = sensors.ground(sw.pos, self.world.zones)
         if "messages" in want:
