@@ -170,9 +170,10 @@ class PhysicsWorld:
         """Take the robots at ``rows`` out of the space, with their control bodies and joints."""
         drop = set(np.asarray(rows).tolist())
         items: set[pymunk.Body | pymunk.Shape | pymunk.Constraint] = set()
+        live = set(self.space.constraints)  # a body still lists joints a world rule already took out (grips)
         for r in drop:
             for b in (self._robot_bodies[r], self._control_bodies[r]):
-                items.update(b.shapes, b.constraints, (b,))
+                items.update(b.shapes, (c for c in b.constraints if c in live), (b,))
         self.space.remove(*items)
         self._robot_bodies = [b for k, b in enumerate(self._robot_bodies) if k not in drop]
         self._control_bodies = [b for k, b in enumerate(self._control_bodies) if k not in drop]
