@@ -7,7 +7,10 @@ with the one-puck ``carry`` gripper) kept at a set ``density`` in the
 annulus ``R_inner`` .. ``R_outer``: an item delivered to the nest is taken
 out and regrows at a random free place in the annulus; when the density
 falls (a scheduled ``set_params``), surplus floor items are taken out.
-Items out of play wait in a store far outside the arena. The density is
+With ``regrow_time`` > 0 a missing item grows back after a random
+delay (probability dt/regrow_time per step), so many foragers deplete the
+food below its set density. Items out of play wait in a store far outside
+the arena (robots never see them). The density is
 items per ``density_area`` m² of annulus (the chapter gives no unit; the
 target count is ``round(density * area / density_area)``). Robots see food
 in an arc of vision (the forward camera, ``world.camera``: ``fov`` and
@@ -94,6 +97,9 @@ class ForagingParams(BehaviourParams):
     R_outer: Annotated[float, Field(gt=0, le=20, description="Outer radius of the food annulus (m)")] = 0.95
     density: Annotated[float, Field(ge=0, le=1, description=(
         "Food density kept in the annulus: items per density_area m² (Liu: 0.015 poor, 0.03 medium, 0.045 rich)"))] = 0.03
+    regrow_time: Annotated[float, Field(ge=0, le=1e5, description=(
+        "Mean time (s) for a missing item to grow back in the annulus (each with probability dt/regrow_time "
+        "per step); 0: at once"))] = 0.0
     density_area: Annotated[float, Field(gt=0, le=100, description=(
         "Area (m²) the density counts items in: target items = round(density * annulus area / density_area)"))] = 0.01
     # energy (eqs. 12.1-12.3)
@@ -402,7 +408,10 @@ class Foraging(BaseBehaviour):
             gone = rng.choice(np.flatnonzero(floor), have - want, replace=False)
             self._to_store(sim, np.sort(gone), in_play)
         elif have < want:
-            idle = np.flatnonzero(~in_play)[: want - have]
+            grow = want - have
+            if p.regrow_time > 0:
+                grow = int(rng.binomial(grow, min(1.0, dt / p.regrow_time)))
+            idle = np.flatnonzero(~in_play)[:grow]
             spots = self._free_spots(sim, len(idle), p, rng, in_play)
             idle = idle[: len(spots)]
             if len(idle):
