@@ -274,6 +274,7 @@ class Foraging(BaseBehaviour):
         back = success | failure
         st[back] = RESTING if adaptive else LEAVING
         mem.timer[back] = 0.0
+        mem.target[back] = -1
         mem.count["successes"] += float(success.sum())
         mem.count["failures"] += float(failure.sum())
         self._adapt(mem, p, success, failure, collided, prev)
