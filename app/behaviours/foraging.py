@@ -96,7 +96,8 @@ class ForagingParams(BehaviourParams):
     R_inner: Annotated[float, Field(ge=0, le=20, description="Inner radius of the food annulus (m)")] = 0.45
     R_outer: Annotated[float, Field(gt=0, le=20, description="Outer radius of the food annulus (m)")] = 0.95
     density: Annotated[float, Field(ge=0, le=1, description=(
-        "Food density kept in the annulus: items per density_area m² (Liu: 0.015 poor, 0.03 medium, 0.045 rich)"))] = 0.03
+        "Food density kept in the annulus: items per density_area m² "
+        "(Liu: 0.015 poor, 0.03 medium, 0.045 rich)"))] = 0.03
     regrow_time: Annotated[float, Field(ge=0, le=1e5, description=(
         "Mean time (s) for a missing item to grow back in the annulus (each with probability dt/regrow_time "
         "per step); 0: at once"))] = 0.0
@@ -190,7 +191,7 @@ def annulus_area(p: ForagingParams) -> float:
 
 
 def food_target(p: ForagingParams) -> int:
-    return int(round(p.density * annulus_area(p) / p.density_area))
+    return round(p.density * annulus_area(p) / p.density_area)
 
 
 def net_energy(A: float, B: float, C: float, n: int, x: float, retrieval_time: float) -> float:
@@ -446,7 +447,7 @@ class Foraging(BaseBehaviour):
             cand = np.stack([rr * np.cos(a), rr * np.sin(a)], axis=1)
             ok = (np.abs(cand[:, 0]) < hw - rad) & (np.abs(cand[:, 1]) < hh - rad)
             ok &= np.sqrt((cand**2).sum(axis=1)) < min(hw, hh) - rad - 0.01  # round arenas
-            for occ, gap in zip(occupied + [np.asarray(out).reshape(-1, 2)], clear + [2 * rad], strict=True):
+            for occ, gap in zip([*occupied, np.asarray(out).reshape(-1, 2)], [*clear, 2 * rad], strict=True):
                 if len(occ):
                     d = np.sqrt(((cand[:, None, :] - occ[None, :, :]) ** 2).sum(axis=2)).min(axis=1)
                     ok &= d > gap
