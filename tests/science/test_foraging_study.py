@@ -2,9 +2,9 @@
 foraging presets.
 
 Liu et al.'s experiment runs on the ``foraging-liu-fast-sK`` presets: the
-paper's density schedule (0.03, 0.015 at 5000 s, 0.045 at 10000 s) 25x
-faster (200 s, 400 s, 600 s in all); everything else is the paper
-presets'. Each phase holds some 6 trips per robot, enough for x(t) to
+paper's density schedule (0.03, 0.015 at 5000 s, 0.045 at 10000 s) 20x
+faster (250 s, 500 s, 750 s in all); everything else is the paper
+presets'. Each phase holds some 8 trips per robot, enough for x(t) to
 move to its new level. Means over 6 seeds (the chapter averages 10 runs;
 10 do not fit the 90 s budget of the slow tests). The chapter gives no
 numbers, so the checks are orderings.
@@ -23,8 +23,8 @@ pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("foraging")]
 
 SEEDS = range(6)
 S1_SEEDS = range(2)
-PHASES = {"medium": (0.0, 200.0), "poor": (200.0, 400.0), "rich": (400.0, 600.0)}
-SETTLED = 80.0  # x(t) is averaged over each phase after its first 80 s
+PHASES = {"medium": (0.0, 250.0), "poor": (250.0, 500.0), "rich": (500.0, 750.0)}
+SETTLED = 100.0  # x(t) is averaged over each phase after its first 100 s
 TEAMS = (1, 3, 6, 9, 12)
 TEAM_SEEDS = range(2)
 TEAM_STEPS = 1000  # 200 s
@@ -87,8 +87,8 @@ def test_adaptive_strategies_keep_fewer_foragers_that_follow_the_density_steps(r
 
 def test_social_cues_adapt_faster_than_internal_cues_alone(runs, record_property):
     # the first 100 s after the density falls to poor
-    x2 = statistics.mean(_window(r, "active_foragers", 200.0, 300.0) for r in _liu(runs, 2))
-    x3 = statistics.mean(_window(r, "active_foragers", 200.0, 300.0) for r in _liu(runs, 3))
+    x2 = statistics.mean(_window(r, "active_foragers", 250.0, 350.0) for r in _liu(runs, 2))
+    x3 = statistics.mean(_window(r, "active_foragers", 250.0, 350.0) for r in _liu(runs, 3))
     record_property("mean active foragers in the poor phase, S2 vs S3", (round(x2, 2), round(x3, 2)))
     assert x3 < x2 - 0.5
 
