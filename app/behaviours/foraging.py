@@ -385,9 +385,10 @@ class Foraging(BaseBehaviour):
         floor = pk.on_floor & in_play
         r = np.sqrt((pos**2).sum(axis=1)) if pk.count else np.zeros(0)
         delivered = np.flatnonzero(floor & (r < p.R_h))
-        if sim.step_count == 1:  # the first step: every item starts in the store
+        if not w.get("started"):  # the first step: every floor item starts in the store
+            w["started"] = True
             delivered = np.zeros(0, dtype=np.intp)
-            self._to_store(sim, np.flatnonzero(in_play), in_play)
+            self._to_store(sim, np.flatnonzero(floor), in_play)
         elif len(delivered):
             self._to_store(sim, delivered, in_play)
         k = len(delivered)
