@@ -213,3 +213,19 @@ def test_threshold_robots_leave_when_the_nest_energy_falls_below_their_own_thres
         out = sim.mem.state != RESTING
         assert np.all(out[th > e + 3.0])  # a robot whose threshold is above the energy has left
     assert out.all() or (th[~out] < e + 3.0).all()
+
+
+def test_liu_presets_schedule_the_density_steps_and_differ_only_in_cues():
+    from app.presets import build_simulation
+
+    presets = [load_preset(f"foraging-liu-s{k}") for k in (1, 2, 3, 4)]
+    for k, p in enumerate(presets, 1):
+        assert p.world.robots == 8 and p.params["cues"] == f"S{k}" and p.params["strategy"] == "liu"
+        steps = [(e.at_time, e.params) for e in p.events]
+        assert steps == [(5000.0, {"density": 0.015}), (10000.0, {"density": 0.045})]
+        assert {**p.params, "cues": "S1"} == presets[0].params
+    sim = build_simulation(load_preset("foraging-liu-fast-s2"), seed=0)
+    assert [s.step for s in sim._schedule] == [1250, 2500]  # 250 s and 500 s at dt 0.2
+    for _ in range(1251):
+        sim.step()
+    assert sim.params.density == 0.015 and sim.metrics()["food_target"] == 7.0

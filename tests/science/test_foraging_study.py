@@ -101,7 +101,8 @@ def test_s3_and_s4_gain_more_net_energy_than_s2_when_food_is_poor(runs, record_p
 
 @pytest.mark.xfail(strict=True, reason=(
     "Not reproduced: in the medium phase (the first 250 s, from 8 foragers) S3 gains no more net energy than S2 "
-    "(mean of 6 seeds: S2 -266, S3 -275, S4 -336; an earlier run of 10 seeds: S2 -335, S3 -356). At C = 40 foraging at medium density "
+    "(mean of 6 seeds: S2 -266, S3 -275, S4 -336; an earlier run of 10 seeds: S2 -335, S3 -356). "
+    "At C = 40 foraging at medium density "
     "is about break-even, and the social cue, mostly successes there, keeps the resting robots' T_r low, so it "
     "buys nothing over internal cues; the poor-phase advantage does reproduce. Figures in the README."))
 def test_s3_and_s4_gain_more_net_energy_than_s2_when_food_is_medium(runs, record_property):
