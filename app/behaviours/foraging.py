@@ -76,9 +76,11 @@ from app.sim.sensors import vector_sum
 if TYPE_CHECKING:
     from app.sim.simulation import Simulation
 
-RESTING, LEAVING, SEARCHING, GRABBING, HOMING, DEPOSITING, RETURNING = range(7)
-STATES = ("resting", "leaving", "searching", "grabbing", "homing", "depositing", "returning")
-STATE_LEDS = np.asarray((BLUE, (0, 200, 200), GREEN, YELLOW, RED, (255, 255, 255), (200, 0, 200)), dtype=np.uint8)
+RESTING, LEAVING, SEARCHING, GRABBING, HOMING, DEPOSITING, RETURNING, TRACKING, FOLLOWING, LOCAL = range(10)
+STATES = ("resting", "leaving", "searching", "grabbing", "homing", "depositing", "returning", "tracking", "following",
+          "local_search")
+STATE_LEDS = np.asarray((BLUE, (0, 200, 200), GREEN, YELLOW, RED, (255, 255, 255), (200, 0, 200), (255, 105, 180),
+                         (120, 80, 255), (150, 255, 150)), dtype=np.uint8)
 AVOID_LED = np.asarray((255, 120, 0), dtype=np.uint8)
 STORE = (1000.0, 1000.0)  # where items out of play wait (m), spaced along x
 STORE_SPACING = 0.1
@@ -147,6 +149,21 @@ class ForagingParams(BehaviourParams):
         "IR reading above which a moving robot avoids (fraction of the IR range)"))] = 0.1
     collision_threshold: Annotated[float, Field(ge=0, le=1, description=(
         "Robot-only IR reading whose rising edge while searching counts as a collision (environment cue)"))] = 0.3
+    # recruitment (Mataric & Marjanovic, Fig. 12.3) and clustered food
+    recruitment: Annotated[bool, Field(description=(
+        "Recruitment: a robot that grabs food broadcasts; wandering robots that hear it track the source, "
+        "then search locally; tracking robots broadcast and wandering robots that hear them follow"))] = False
+    recruit_range: Annotated[float, Field(gt=0, le=20, description=(
+        "Radio range of the recruitment broadcasts (m)"))] = 0.5
+    broadcast_time: Annotated[float, Field(gt=0, le=1e4, description=(
+        "How long a robot broadcasts 'food found' after grabbing (s)"))] = 10.0
+    source_radius: Annotated[float, Field(gt=0, le=5, description=(
+        "TRACKING: within this distance (m) of the reported source the robot searches locally"))] = 0.1
+    local_search_time: Annotated[float, Field(gt=0, le=1e4, description=(
+        "LOCAL SEARCH: time-out (s) back to wandering without food"))] = 20.0
+    patches: Annotated[int, Field(ge=0, le=20, description=(
+        "Food clustered in this many patches of patch_radius on the annulus' mid-circle (0: uniform)"))] = 0
+    patch_radius: Annotated[float, Field(gt=0, le=5, description="Radius of a food patch (m)")] = 0.15
     grab_timeout: Annotated[float, Field(gt=0, le=1e4, description=(
         "GRABBING: give up an item not reached within this time (s)"))] = 10.0
 
@@ -177,6 +194,10 @@ class ForagingMemory(BehaviourMemory):
     turn_dir: np.ndarray  # (N,) +1 left, -1 right
     avoiding: np.ndarray  # (N,) bool
     touching: np.ndarray  # (N,) bool: a robot close last step (collision edges)
+    source: np.ndarray  # (N, 2) recruitment: where the food was found / reported (world frame)
+    leader: np.ndarray  # (N,) FOLLOWING: the tracker's row, -1 none
+    bcast: np.ndarray  # (N,) s of 'food found' broadcast left
+    local_timer: np.ndarray  # (N,) s in LOCAL SEARCH
     # swarm-level counters and the world's state: not per-robot arrays (see ARCHITECTURE)
     count: dict[str, float] = field(default_factory=dict)
     world: dict[str, Any] = field(default_factory=dict)
@@ -219,6 +240,7 @@ class Foraging(BaseBehaviour):
             theta=rng.uniform(params.theta_min, params.theta_max, n),
             turn_left=np.zeros(n, dtype=np.int64), turn_dir=np.ones(n),
             avoiding=np.zeros(n, dtype=bool), touching=np.zeros(n, dtype=bool),
+            source=np.zeros((n, 2)), leader=np.full(n, -1, dtype=np.int64), bcast=np.zeros(n), local_timer=np.zeros(n),
             count=dict.fromkeys(COUNTERS, 0.0))
 
     # -- the robots -------------------------------------------------------
@@ -260,11 +282,12 @@ class Foraging(BaseBehaviour):
         st[lost] = SEARCHING
         mem.count["grab_failures"] += float(lost.sum())
         mem.target[lost] = -1
-        found = (st == SEARCHING) & (st == prev) & sees
+        found = ((st == SEARCHING) | (st == LOCAL)) & (st == prev) & sees
         st[found] = GRABBING
         mem.target[found] = view.j[nearest[found]]
         mem.grab_timer[found] = 0.0
-        timed_out = ((st == SEARCHING) | (st == GRABBING)) & (mem.timer >= mem.T_s) & adaptive
+        looking = (st == SEARCHING) | (st == GRABBING) | (st == TRACKING) | (st == FOLLOWING) | (st == LOCAL)
+        timed_out = looking & (mem.timer >= mem.T_s) & adaptive
         st[timed_out] = RETURNING
         mem.target[timed_out] = -1
         st[(st == LEAVING) & ~in_nest] = SEARCHING
@@ -279,6 +302,8 @@ class Foraging(BaseBehaviour):
         mem.count["successes"] += float(success.sum())
         mem.count["failures"] += float(failure.sum())
         self._adapt(mem, p, success, failure, collided, prev)
+        if p.recruitment:
+            self._recruit(obs, mem, p, grabbed)
 
         # leave home
         resting = st == RESTING
@@ -295,11 +320,12 @@ class Foraging(BaseBehaviour):
         mem.grab_timer[st == GRABBING] += dt
 
         # driving
-        start = (st == SEARCHING) & (mem.turn_left == 0) & (rng.random(n) < p.p_turn)
+        wander = (st == SEARCHING) | (st == LOCAL)
+        start = wander & (mem.turn_left == 0) & (rng.random(n) < p.p_turn)
         k = int(start.sum())
         mem.turn_left[start] = rng.integers(1, p.max_turn_steps + 1, k)
         mem.turn_dir[start] = np.where(rng.random(k) < 0.5, -1.0, 1.0)
-        turning = (st == SEARCHING) & (mem.turn_left > 0)
+        turning = wander & (mem.turn_left > 0)
         mem.turn_left[turning] -= 1
         left = np.where(turning, -v * mem.turn_dir, v)
         right = np.where(turning, v * mem.turn_dir, v)
@@ -316,6 +342,14 @@ class Foraging(BaseBehaviour):
             tgt[view.i[hit]] = hit
             g = grab & (tgt >= 0)
             desired[g] = view.bearing[tgt[g]]
+        trk = st == TRACKING
+        if trk.any():
+            rel = mem.source[trk] - obs.pos[trk]
+            desired[trk] = (np.arctan2(rel[:, 1], rel[:, 0]) - obs.heading[trk] + math.pi) % (2 * math.pi) - math.pi
+        fol = (st == FOLLOWING) & (mem.leader >= 0)
+        if fol.any():
+            rel = obs.pos[mem.leader[fol]] - obs.pos[fol]
+            desired[fol] = (np.arctan2(rel[:, 1], rel[:, 0]) - obs.heading[fol] + math.pi) % (2 * math.pi) - math.pi
         settle = resting & (r > 0.5 * p.R_h)  # resting robots gather toward the nest centre
         desired[settle] = to_nest[settle]
         aim = ~np.isnan(desired)
@@ -340,6 +374,48 @@ class Foraging(BaseBehaviour):
         pick = (st == GRABBING) & (obs.puck_contact >= 0) & obs.alive
         drop = (st == DEPOSITING) & carrying
         return Command(left=left, right=right, led=led, pick=pick, drop=drop)
+
+    @staticmethod
+    def _recruit(obs: Observation, mem: ForagingMemory, p: ForagingParams, grabbed: np.ndarray) -> None:
+        """Fig. 12.3: 'food found' broadcasts from robots that just grabbed, tracking signals from trackers;
+        wandering robots in range track the nearest finder's source, else follow the nearest tracker.
+        Radio: ranges only, through walls (a distance test from the few broadcasters)."""
+        st, dt = mem.state, obs.dt
+        mem.source[grabbed] = obs.pos[grabbed]
+        mem.bcast[grabbed] = p.broadcast_time
+        np.maximum(mem.bcast - dt, 0.0, out=mem.bcast)
+        # trackers at the source search locally, and so do their followers
+        trk = st == TRACKING
+        d = np.sqrt(((obs.pos - mem.source) ** 2).sum(axis=1))
+        arrived = trk & (d < p.source_radius)
+        st[arrived] = LOCAL
+        fol = st == FOLLOWING
+        lead_gone = fol & ((mem.leader < 0) | (st[np.maximum(mem.leader, 0)] != TRACKING))
+        st[lead_gone] = LOCAL
+        mem.leader[lead_gone] = -1
+        loc = st == LOCAL
+        mem.local_timer[arrived | lead_gone] = 0.0
+        mem.local_timer[loc] += dt
+        st[loc & (mem.local_timer >= p.local_search_time)] = SEARCHING
+        # who hears whom
+        listen = np.flatnonzero((st == SEARCHING) & obs.alive)
+        if len(listen) == 0:
+            return
+        for kind, senders in ((TRACKING, np.flatnonzero((mem.bcast > 0) & obs.alive)),
+                              (FOLLOWING, np.flatnonzero((st == TRACKING) & obs.alive))):
+            if len(senders) == 0 or len(listen) == 0:
+                continue
+            dd = np.sqrt(((obs.pos[listen, None, :] - obs.pos[None, senders, :]) ** 2).sum(axis=2))
+            dd[listen[:, None] == senders[None, :]] = np.inf
+            k = dd.argmin(axis=1)
+            hear = dd[np.arange(len(listen)), k] <= p.recruit_range
+            rows, src = listen[hear], senders[k[hear]]
+            st[rows] = kind
+            if kind == TRACKING:
+                mem.source[rows] = mem.source[src]
+            else:
+                mem.leader[rows] = src
+            listen = listen[~hear]
 
     def _adapt(self, mem: ForagingMemory, p: ForagingParams, success: np.ndarray, failure: np.ndarray,
                collided: np.ndarray, prev: np.ndarray) -> None:
@@ -380,6 +456,10 @@ class Foraging(BaseBehaviour):
         w = mem.world
         if "in_play" not in w:
             w["in_play"] = np.ones(pk.count, dtype=bool)  # on the floor in the arena or carried
+            if p.patches:  # clustered food: patch centres on the annulus' mid-circle
+                ang = rng.uniform(-math.pi, math.pi, p.patches)
+                mid = (p.R_inner + p.R_outer) / 2.0
+                w["patches"] = np.stack([mid * np.cos(ang), mid * np.sin(ang)], axis=1)
         in_play = w["in_play"]
         pos = pk.positions()
         floor = pk.on_floor & in_play
@@ -443,9 +523,16 @@ class Foraging(BaseBehaviour):
         out: list[np.ndarray] = []
         for _ in range(20):
             m = 4 * k
-            rr = np.sqrt(rng.uniform(p.R_inner**2, p.R_outer**2, m))
-            a = rng.uniform(-math.pi, math.pi, m)
-            cand = np.stack([rr * np.cos(a), rr * np.sin(a)], axis=1)
+            patches = sim.mem.world.get("patches") if p.patches else None
+            if patches is not None and len(patches):
+                c = patches[rng.integers(0, len(patches), m)]
+                rr = p.patch_radius * np.sqrt(rng.uniform(0.0, 1.0, m))
+                a = rng.uniform(-math.pi, math.pi, m)
+                cand = c + np.stack([rr * np.cos(a), rr * np.sin(a)], axis=1)
+            else:
+                rr = np.sqrt(rng.uniform(p.R_inner**2, p.R_outer**2, m))
+                a = rng.uniform(-math.pi, math.pi, m)
+                cand = np.stack([rr * np.cos(a), rr * np.sin(a)], axis=1)
             ok = (np.abs(cand[:, 0]) < hw - rad) & (np.abs(cand[:, 1]) < hh - rad)
             ok &= np.sqrt((cand**2).sum(axis=1)) < min(hw, hh) - rad - 0.01  # round arenas
             for occ, gap in zip([*occupied, np.asarray(out).reshape(-1, 2)], [*clear, 2 * rad], strict=True):
