@@ -28,6 +28,8 @@ SETTLED = 100.0  # x(t) is averaged over each phase after its first 100 s
 TEAMS = (1, 3, 6, 9, 12)
 TEAM_SEEDS = range(2)
 TEAM_STEPS = 1000  # 200 s
+RECRUIT_SEEDS = range(3)
+RECRUIT_STEPS = 1500  # 300 s
 
 
 @pytest.fixture(scope="module")
@@ -37,6 +39,8 @@ def runs() -> dict[str, list[dict]]:
     # interference (eq. 12.3): every robot forages (x = N), team sizes of Krieger and Billeter
     jobs += [Job(f"foraging-kb-team-{n}", s, steps=TEAM_STEPS, overrides={"strategy": "none"})
              for n in TEAMS for s in TEAM_SEEDS]
+    jobs += [Job(p, s, steps=RECRUIT_STEPS) for p in ("foraging-clustered", "foraging-recruitment")
+             for s in RECRUIT_SEEDS]
     out: dict[str, list[dict]] = {}
     for r in run_many(jobs):
         out.setdefault(r["preset"], []).append(r)
@@ -123,3 +127,12 @@ def test_interference_makes_an_optimal_team_size(runs, record_property):
     best = max(energy, key=lambda n: energy[n])
     assert best not in (1, 12)
     assert energy[best] > energy[1] and energy[best] > energy[12]
+
+
+def test_recruitment_raises_the_delivery_rate_when_food_is_clustered(runs, record_property):
+    plain = [r["final"]["items_delivered"] for r in runs["foraging-clustered"]]
+    recruit = [r["final"]["items_delivered"] for r in runs["foraging-recruitment"]]
+    record_property("items delivered in 300 s, one food patch: plain, recruitment (seeds 0-2)", (plain, recruit))
+    assert all(r["series"]["n_tracking"] and max(r["series"]["n_tracking"]) > 0 for r in runs["foraging-recruitment"])
+    assert all(b > a for a, b in zip(plain, recruit, strict=True))
+    assert statistics.mean(recruit) > 1.2 * statistics.mean(plain)
