@@ -229,3 +229,40 @@ def test_liu_presets_schedule_the_density_steps_and_differ_only_in_cues():
     for _ in range(1251):
         sim.step()
     assert sim.params.density == 0.015 and sim.metrics()["food_target"] == 7.0
+
+
+def test_recruitment_finder_broadcasts_wanderers_track_trackers_are_followed_then_local_search():
+    from app.behaviours.foraging import FOLLOWING, LOCAL, TRACKING
+    from app.sim.interface import Observation
+    from app.sim.models import get_model
+
+    p = ForagingParams(recruitment=True, recruit_range=0.5, source_radius=0.1, local_search_time=1.0)
+    mem = Foraging().init(4, p, np.random.default_rng(0))
+    # 0 grabs food at (0.6, 0); 1 wanders 0.4 m away; 2 is 0.9 m from 0 but 0.45 m from 1; 3 is far
+    pos = np.array([[0.6, 0.0], [0.6, 0.4], [0.6, 0.85], [-0.6, -0.6]])
+    obs = Observation(step=0, time=0.0, dt=0.2, model=get_model("epuck"), pos=pos, heading=np.zeros(4),
+                      alive=np.ones(4, dtype=bool))
+    mem.state[:] = [HOMING, SEARCHING, SEARCHING, SEARCHING]
+    Foraging._recruit(obs, mem, p, _flags(0))
+    assert mem.state.tolist() == [HOMING, TRACKING, SEARCHING, SEARCHING]
+    assert mem.source[1].tolist() == [0.6, 0.0] and mem.bcast[0] > 0
+    Foraging._recruit(obs, mem, p, _flags())  # the tracker's own signal reaches robot 2
+    assert mem.state.tolist() == [HOMING, TRACKING, FOLLOWING, SEARCHING] and mem.leader[2] == 1
+    obs.pos[1] = [0.62, 0.05]  # the tracker reaches the source: it and its follower search locally
+    Foraging._recruit(obs, mem, p, _flags())
+    assert mem.state.tolist() == [HOMING, LOCAL, LOCAL, SEARCHING]
+    mem.bcast[0] = 0.0  # the finder has stopped broadcasting
+    for _ in range(5):
+        Foraging._recruit(obs, mem, p, _flags())
+    assert mem.state[1] == SEARCHING and mem.state[2] == SEARCHING  # local search timed out
+
+
+def test_clustered_food_grows_in_its_patches():
+    sim = _sim([(0.0, 0.0)], [0.0], strategy="liu", T_r=1e4, density=0.03, density_area=0.005, patches=2,
+               patch_radius=0.1)
+    sim.step()
+    centres = sim.mem.world["patches"]
+    pos = sim.pucks.positions()[sim.pucks.on_floor & sim.mem.world["in_play"]]
+    assert len(pos) == 13
+    d = np.sqrt(((pos[:, None, :] - centres[None, :, :]) ** 2).sum(axis=2)).min(axis=1)
+    assert np.all(d <= 0.1 + 1e-9)
