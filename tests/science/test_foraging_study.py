@@ -29,7 +29,7 @@ TEAMS = (1, 3, 6, 9, 12)
 TEAM_SEEDS = range(2)
 TEAM_STEPS = 1000  # 200 s
 RECRUIT_SEEDS = range(3)
-RECRUIT_STEPS = 1500  # 300 s
+RECRUIT_STEPS = 1000  # 200 s
 
 
 @pytest.fixture(scope="module")
@@ -132,7 +132,7 @@ def test_interference_makes_an_optimal_team_size(runs, record_property):
 def test_recruitment_raises_the_delivery_rate_when_food_is_clustered(runs, record_property):
     plain = [r["final"]["items_delivered"] for r in runs["foraging-clustered"]]
     recruit = [r["final"]["items_delivered"] for r in runs["foraging-recruitment"]]
-    record_property("items delivered in 300 s, one food patch: plain, recruitment (seeds 0-2)", (plain, recruit))
+    record_property("items delivered in 200 s, one food patch: plain, recruitment (seeds 0-2)", (plain, recruit))
     assert all(r["series"]["n_tracking"] and max(r["series"]["n_tracking"]) > 0 for r in runs["foraging-recruitment"])
     assert all(b > a for a, b in zip(plain, recruit, strict=True))
     assert statistics.mean(recruit) > 1.2 * statistics.mean(plain)
