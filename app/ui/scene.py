@@ -147,6 +147,9 @@ class SessionScene:
         if self.pucks is not None and len(self._puck_rows):
             puck_pos = _xyz(snap.object_pos[self._puck_rows])
             puck_pos[~snap.object_on_floor[self._puck_rows], 2] = self.height  # carried: up in the gripper
+            hw, hh = self.half_size
+            out = (np.abs(puck_pos[:, 0]) > hw) | (np.abs(puck_pos[:, 1]) > hh)
+            puck_pos[out] = (0.0, 0.0, -1.0)  # out of play (foraging's store of eaten food): under the floor
             self.pucks.batched_positions = puck_pos
             self.pucks.batched_wxyzs = meshes.heading_quaternions(snap.object_angle[self._puck_rows])
         if self.boxes is not None and len(self._box_rows):
