@@ -36,7 +36,9 @@ per zone, kept in the memory's ``world`` dict). An unloaded robot whose
 centre is on a dirt zone with particles left picks one up (a per-robot
 ``loaded`` flag; when more robots than particles arrive, the lowest rows
 win), and a loaded robot on a dump drops it there (a count per dump).
-LEDs: red unloaded, blue loaded (Fig. 12.11).
+A robot that picks or drops turns back (its heading goal is reversed: not in
+the chapter, which gives no turn rule; without it just-unloaded robots clog
+the dump). LEDs: red unloaded, blue loaded (Fig. 12.11).
 
 Sticky patches (Sec. 12.5.6): zones of kind "sticky" slow robots, kept in
 the behaviour: a robot whose centre is on one has its commanded wheel speeds
@@ -119,9 +121,9 @@ class TrophallaxisParams(BehaviourParams):
     theta_aggregation: Annotated[float, Field(ge=0, le=1e6, description=(
         "Theta^aggregation (nectar units): below it (own x of the gradient followed) the robot walks at random"))] = 0.05
     theta_turn_away_empty: Annotated[float, Field(ge=0, le=1, description=(
-        "Theta_empty^turn_away: IR reading (fraction of the range) above which an unloaded robot escapes"))] = 0.1
+        "Theta_empty^turn_away: IR reading (fraction of the range) above which an unloaded robot escapes"))] = 0.5
     theta_turn_away_loaded: Annotated[float, Field(ge=0, le=1, description=(
-        "Theta_loaded^turn_away: IR reading above which a loaded robot escapes (> the empty one)"))] = 0.5
+        "Theta_loaded^turn_away: IR reading above which a loaded robot escapes (> the empty one)"))] = 0.8
     speed: Annotated[float, Field(gt=0, le=1, description="Wheel speed as a fraction of the model's top speed")] = 1.0
     p_turn: Annotated[float, Field(ge=0, le=1, description=(
         "Random walk: probability per step of a new random heading"))] = 0.05
@@ -362,6 +364,7 @@ class Trophallaxis(BaseBehaviour):
             take = cand[: int(min(len(cand), w["dirt"][z]))]
             mem.loaded[take] = True
             mem.ask[take] = True
+            mem.goal[take] = wrap(sim.swarm.heading[take] + math.pi)  # turn back, off the dirt
             w["dirt"][z] -= len(take)
             empty[take] = False
         for z, dump in enumerate(dump_zones):
@@ -369,6 +372,7 @@ class Trophallaxis(BaseBehaviour):
             was_loaded[drop] = False
             mem.loaded[drop] = False
             mem.ask[drop] = True
+            mem.goal[drop] = wrap(sim.swarm.heading[drop] + math.pi)  # turn back, off the dump
             w["delivered"][z] += len(drop)
         if w["clean_at"] < 0 and len(dirt_zones) and w["dirt"].sum() == 0 and not mem.loaded.any():
             w["clean_at"] = sim.time
