@@ -119,7 +119,7 @@ class TrophallaxisParams(BehaviourParams):
     tau2: Annotated[int, Field(ge=1, le=10000, description=(
         "tau_2 (steps): a loaded robot turns toward the highest x2 heard every tau_2 steps (tau_2 << tau_1)"))] = 3
     theta_aggregation: Annotated[float, Field(ge=0, le=1e6, description=(
-        "Theta^aggregation (nectar units): below it (own x of the gradient followed) the robot walks at random"))] = 0.05
+        "Theta^aggregation (nectar units): below it (own x of the gradient followed) the robot walks randomly"))] = 0.05
     theta_turn_away_empty: Annotated[float, Field(ge=0, le=1, description=(
         "Theta_empty^turn_away: IR reading (fraction of the range) above which an unloaded robot escapes"))] = 0.5
     theta_turn_away_loaded: Annotated[float, Field(ge=0, le=1, description=(
@@ -134,7 +134,7 @@ class TrophallaxisParams(BehaviourParams):
     sticky_speed: Annotated[float, Field(gt=0, le=1, description=(
         "Speed factor on sticky zones (1 = not sticky; 0.2 = a fifth of the commanded speed)"))] = 0.25
     k: Annotated[float, Field(ge=0, le=1000, description=(
-        "k of eq. 12.6: scaling of the adaptive consumption of x2 with slowness (0 = off; 10, 35 in the chapter)"))] = 0.0
+        "k of eq. 12.6: scaling of the adaptive consumption of x2 with slowness (0 off; 10, 35 in the chapter)"))] = 0.0
     adapt: Annotated[Literal["unloaded", "all"], Field(description=(
         "Who adapts c_2 by eq. 12.6: 'unloaded' robots (the prose) or 'all' (the Fig. 12.19 caption adds loaded)"))] \
         = "unloaded"
@@ -191,6 +191,12 @@ def nectar_update(x: np.ndarray, c: np.ndarray, a: np.ndarray, pairs: Pairs, D: 
     return (1.0 - c) * x + a + dx, dx
 
 
+def adaptive_consumption(c_min: float, k: float, v: np.ndarray, v_max: float) -> np.ndarray:
+    """Eq. 12.6: c^t = c^min (1 + k (v_max - v) / v_max), v clipped to [0, v_max]."""
+    v = np.clip(v, 0.0, v_max)
+    return c_min * (1.0 + k * (v_max - v) / v_max)
+
+
 def hop_update(h: np.ndarray, pairs: Pairs, source: np.ndarray, hop_max: int) -> np.ndarray:
     """Hop counts (N, C): 0 on a source, else the smallest count heard + 1, capped at ``hop_max``."""
     n, cols = h.shape
@@ -220,8 +226,8 @@ def _faulty_rows(ids: np.ndarray, params: TrophallaxisParams) -> tuple[np.ndarra
     """(false positive, liar) masks over the rows."""
     n = len(ids)
     rank = np.argsort(np.argsort(ids, kind="stable"), kind="stable")
-    n_fp = int(round(params.false_positive_fraction * n))
-    n_liar = int(round(params.liar_fraction * n))
+    n_fp = round(params.false_positive_fraction * n)
+    n_liar = round(params.liar_fraction * n)
     fp = (rank < n_fp) | (ids == params.false_positive_id)
     liar = ((rank >= n_fp) & (rank < n_fp + n_liar)) | (ids == params.liar_id)
     return fp, liar
@@ -341,7 +347,7 @@ class Trophallaxis(BaseBehaviour):
         c = np.empty((n, 2))
         c[:, 0] = params.c1
         adapting = ~mem.loaded if params.adapt == "unloaded" else np.ones(n, bool)
-        c[:, 1] = params.c2 * np.where(adapting, 1.0 + params.k * (v_max - v) / v_max, 1.0)
+        c[:, 1] = np.where(adapting, adaptive_consumption(params.c2, params.k, v, v_max), params.c2)
         np.clip(c, 0.0, 1.0, out=c)
         a = np.stack([params.a1 * senses_dirt, params.a2 * on_dump], axis=1)
         x, dx = nectar_update(mem.x, c, a, obs.neighbours, np.array([params.D1, params.D2]))
