@@ -45,7 +45,10 @@ the behaviour: a robot whose centre is on one has its commanded wheel speeds
 scaled by ``sticky_speed`` (the robot's zone is taken after each physics
 step, so the first step of a run is not slowed). Adaptive consumption
 (eqs. 12.5-12.6): c_2^t = c_2 (1 + k (v_max - v^t) / v_max) with v^t the
-robot's measured speed in that step and v_max its top commanded speed; the
+robot's measured speed in that step; v_max is by default the forward
+speed the robot commanded in that step (``speed_reference``: a robot
+turning on the spot is not slowed by the floor; the literal reading, the
+top speed, makes every turn and every jam look like a sticky patch); the
 prose has unloaded robots adapt (``adapt`` "unloaded"), the Fig. 12.19
 caption loaded ones ("all" takes both). Keep c_2 (1 + k) < 1.
 
@@ -138,6 +141,10 @@ class TrophallaxisParams(BehaviourParams):
     adapt: Annotated[Literal["unloaded", "all"], Field(description=(
         "Who adapts c_2 by eq. 12.6: 'unloaded' robots (the prose) or 'all' (the Fig. 12.19 caption adds loaded)"))] \
         = "unloaded"
+    speed_reference: Annotated[Literal["commanded", "top"], Field(description=(
+        "v^max of eq. 12.6: 'commanded' (the forward speed the robot asked for this step, so turning on the "
+        "spot is not slowness; robots asking for less than a fifth of top speed do not adapt) or 'top' "
+        "(the model's top speed times speed, literally)"))] = "commanded"
     hop_max: Annotated[int, Field(ge=1, le=100000, description=(
         "hop_count: count of a robot that hears no count (no information: random walk)"))] = 1000
     false_positive_id: Annotated[int, Field(ge=-1, le=10**9, description=(
@@ -162,6 +169,7 @@ class TrophallaxisMemory(BehaviourMemory):
     phase: np.ndarray  # (N,) offset of the tau schedule
     ask: np.ndarray  # (N,) bool: ask the neighbours this step (just picked or dropped)
     on_sticky: np.ndarray  # (N,) bool, after the last physics step
+    forward: np.ndarray  # (N,) forward speed commanded this step (m/s, before the sticky slow-down)
     world: dict[str, Any] = field(default_factory=dict)  # per-zone counts, accumulators, grids (not per-robot)
 
 
@@ -257,7 +265,7 @@ class Trophallaxis(BaseBehaviour):
         return TrophallaxisMemory(
             x=np.zeros((n, 2)), hops=np.full((n, 2), float(params.hop_max)), loaded=np.zeros(n, bool),
             goal=rng.uniform(-math.pi, math.pi, n), phase=rng.integers(0, 10000, n),
-            ask=np.zeros(n, bool), on_sticky=np.zeros(n, bool))
+            ask=np.zeros(n, bool), on_sticky=np.zeros(n, bool), forward=np.zeros(n))
 
     def neighbour_range(self, params: TrophallaxisParams) -> float:
         return params.comm_range
@@ -307,6 +315,7 @@ class Trophallaxis(BaseBehaviour):
         rel = mem.goal - obs.heading
         v = params.speed * m.max_speed
         left, right = steer(np.stack([np.cos(rel), np.sin(rel)], axis=1), v)
+        mem.forward = (left + right) / 2.0
         slow = np.where(mem.on_sticky, params.sticky_speed, 1.0)
         led = np.where(loaded[:, None], np.asarray(BLUE, np.uint8), np.asarray(RED, np.uint8))
         return Command(left=left * slow, right=right * slow, led=led)
@@ -342,12 +351,19 @@ class Trophallaxis(BaseBehaviour):
         senses_dirt = real_dirt | fp
 
         # eq. 12.4 / 12.5-12.6
-        v_max = params.speed * obs.model.max_speed
-        v = np.minimum(norm(sim.swarm.pos - pos) / obs.dt, v_max)
+        v_top = params.speed * obs.model.max_speed
+        v = norm(sim.swarm.pos - pos) / obs.dt
+        adapting = ~mem.loaded if params.adapt == "unloaded" else np.ones(n, bool)
+        if params.speed_reference == "commanded":
+            asked = len(mem.forward) == n
+            fwd = mem.forward if asked else np.zeros(n)
+            adapting &= fwd > 0.2 * v_top
+            rate = np.clip(v / np.maximum(fwd, 1e-9), 0.0, 1.0)  # fraction of the asked speed achieved
+        else:
+            rate = np.clip(v / v_top, 0.0, 1.0)
         c = np.empty((n, 2))
         c[:, 0] = params.c1
-        adapting = ~mem.loaded if params.adapt == "unloaded" else np.ones(n, bool)
-        c[:, 1] = np.where(adapting, adaptive_consumption(params.c2, params.k, v, v_max), params.c2)
+        c[:, 1] = np.where(adapting, adaptive_consumption(params.c2, params.k, rate, 1.0), params.c2)
         np.clip(c, 0.0, 1.0, out=c)
         a = np.stack([params.a1 * senses_dirt, params.a2 * on_dump], axis=1)
         x, dx = nectar_update(mem.x, c, a, obs.neighbours, np.array([params.D1, params.D2]))

@@ -8,7 +8,8 @@ import pytest
 CASES = [("aggregation-strategy-1", 1500), ("aggregation-strategy-4", 1500), ("random-walk", 300),
          ("flocking-failure", 1200),  # past its kill at step 1094
          ("bhd-robots-3", 600), ("deneubourg-sorting", 600), ("cachecons-types-2", 600),
-         ("box-pushing-room-16x10", 600), ("cooperative-transport", 400), ("stick-pulling", 600)]
+         ("box-pushing-room-16x10", 600), ("cooperative-transport", 400), ("stick-pulling", 600),
+         ("trophallaxis-cleaning", 400)]
 
 
 def _run(tmp_path, preset, steps, seed, tag):

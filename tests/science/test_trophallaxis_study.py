@@ -1,0 +1,98 @@
+"""The trophallaxis findings of 001 Sec. 12.5 (Schmickl and Crailsheim) on
+their presets, in the shortest runs in which each shows, medians over
+seeds (the chapter gives maps, not numbers: the checks are orderings and
+clear margins)."""
+
+from __future__ import annotations
+
+import statistics
+
+import pytest
+
+from app.batch import Job, at_step, run_many
+
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("trophallaxis")]
+
+SEEDS = range(3)
+CLEAN_STEPS = 1500  # 150 simulated seconds
+SHORT_STEPS = 1000  # runs compared at step 1000 only (random walkers, liar)
+STICKY_STEPS = 1600
+CLEANING = ("trophallaxis-cleaning", "trophallaxis-cleaning-random", "trophallaxis-cleaning-hop-count",
+            "trophallaxis-false-positive", "trophallaxis-liar")
+STICKY = ("trophallaxis-sticky-k0", "trophallaxis-sticky-k10", "trophallaxis-sticky-k35")
+
+
+def _median(results, metric, step=None):
+    return statistics.median(r["final"][metric] if step is None else at_step(r, metric, step) for r in results)
+
+
+@pytest.fixture(scope="module")
+def runs() -> dict[str, list[dict]]:
+    short = {"trophallaxis-cleaning-random", "trophallaxis-liar"}
+    jobs = [Job(p, s, steps=SHORT_STEPS if p in short else CLEAN_STEPS) for p in CLEANING for s in SEEDS]
+    jobs += [Job(p, s, steps=STICKY_STEPS) for p in STICKY for s in SEEDS]
+    out: dict[str, list[dict]] = {}
+    for r in run_many(jobs):
+        out.setdefault(r["preset"], []).append(r)
+    return out
+
+
+def test_cleaning_completes_all_dirt_reaches_the_dump(runs, record_property):
+    rs = runs["trophallaxis-cleaning"]
+    record_property("time to clean (s)", [r["final"]["time_to_clean_s"] for r in rs])
+    record_property("hop-count time to clean (s)",
+                    [r["final"]["time_to_clean_s"] for r in runs["trophallaxis-cleaning-hop-count"]])
+    for r in rs:
+        assert r["final"]["dirt_remaining"] == 0 and r["final"]["dirt_delivered"] == 40
+        assert 0 < r["final"]["time_to_clean_s"] <= CLEAN_STEPS * 0.1
+        assert r["final"]["exchange_error"] < 1e-6  # the exchange conserves nectar (float rounding only)
+
+
+def test_gradients_deliver_far_more_dirt_than_random_walkers(runs, record_property):
+    step = SHORT_STEPS
+    troph = _median(runs["trophallaxis-cleaning"], "dirt_delivered", step)
+    rand = _median(runs["trophallaxis-cleaning-random"], "dirt_delivered", step)
+    record_property(f"dirt delivered at step {step}, trophallaxis vs random", (troph, rand))
+    assert troph >= 30 and troph > 4 * max(rand, 1.0)
+
+
+def test_a_gradient_forms_from_dirt_to_dump(runs, record_property):
+    rs = runs["trophallaxis-cleaning"]
+    step = 500  # dirt remains: both gradients are fed
+    c1, c2 = _median(rs, "x1_dirt_corr", step), _median(rs, "x2_dump_corr", step)
+    c1_0, c2_0 = _median(rs, "x1_dirt_corr", 0), _median(rs, "x2_dump_corr", 0)
+    record_property("corr(x1, closeness to dirt), corr(x2, closeness to dump) at step 500",
+                    (round(c1, 2), round(c2, 2)))
+    assert c1_0 == 0.0 and c2_0 == 0.0  # no nectar at the start
+    assert c1 > 0.5 and c2 > 0.7
+
+
+def test_a_false_positive_robot_is_overruled_and_a_liar_harms(runs, record_property):
+    base = _median(runs["trophallaxis-cleaning"], "time_to_clean_s")
+    fp = _median(runs["trophallaxis-false-positive"], "time_to_clean_s")
+    step = SHORT_STEPS
+    d_fp = _median(runs["trophallaxis-false-positive"], "dirt_delivered", step)
+    d_liar = _median(runs["trophallaxis-liar"], "dirt_delivered", step)
+    record_property("time to clean (s): healthy vs false positive", (base, fp))
+    record_property(f"dirt delivered at step {step}: false positive vs liar", (d_fp, d_liar))
+    assert 0 < fp <= 1.25 * base  # overruled: the swarm still cleans, barely slower
+    assert d_liar < 0.5 * d_fp  # the liar harms far more
+
+
+def test_adaptive_consumption_keeps_loaded_robots_off_sticky_patches(runs, record_property):
+    share = {p: _median(runs[p], "loaded_on_sticky_share") for p in STICKY}
+    record_property("share of loaded robot-steps on the sticky patch (k = 0, 10, 35)",
+                    [round(share[p], 3) for p in STICKY])
+    k0, k10, k35 = (share[p] for p in STICKY)
+    assert k10 < 0.9 * k0 and k35 < 0.6 * k0
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "Not reproduced: on one sticky patch across the direct path, k = 10 cleans no faster than k = 0 "
+    "(median time to clean about equal, ~115-125 s; k = 35 is slower). Loaded robots do avoid the patch "
+    "(the test above), but the detour costs about what the patch costs. Figures in the README."))
+def test_adaptive_consumption_cleans_at_least_10_percent_faster_on_sticky_patches(runs, record_property):
+    t = {p: [r["final"]["time_to_clean_s"] for r in runs[p]] for p in STICKY}
+    record_property("time to clean (s) per seed (k = 0, 10, 35)", [t[p] for p in STICKY])
+    k0, k10 = (_median(runs[p], "time_to_clean_s") for p in STICKY[:2])
+    assert k0 > 0 and 0 < k10 <= 0.9 * k0
