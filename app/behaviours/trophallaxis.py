@@ -40,6 +40,15 @@ A robot that picks or drops turns back (its heading goal is reversed: not in
 the chapter, which gives no turn rule; without it just-unloaded robots clog
 the dump). LEDs: red unloaded, blue loaded (Fig. 12.11).
 
+Collective perception (Sec. 12.5.3): with ``pickup`` off robots never load;
+they follow x1 and aggregate on the dirt spots, which never run out;
+``share_at_spot_0`` / ``_1`` count the robots in circles of ``count_radius``
+concentric with the first two dirt zones (the chapter's counting zones,
+slightly larger than the largest spot). A robot on a spot stays there (its
+motors stop unless it escapes a collision): the chapter's robots "just
+aggregated in high densities in the target areas"; with the ascent rule
+alone a robot at the peak hears no one higher and drives off.
+
 Sticky patches (Sec. 12.5.6): zones of kind "sticky" slow robots, kept in
 the behaviour: a robot whose centre is on one has its commanded wheel speeds
 scaled by ``sticky_speed`` (the robot's zone is taken after each physics
@@ -134,6 +143,11 @@ class TrophallaxisParams(BehaviourParams):
         "Standard deviation (rad) of the heading goal's drift per step (imprecise motion)"))] = 0.05
     dirt_particles: Annotated[int, Field(ge=0, le=100000, description=(
         "Dirt particles per dirt zone at the start (read once, when the run starts)"))] = 40
+    pickup: Annotated[bool, Field(description=(
+        "Pick up dirt and carry it to the dump; off: collective perception (Sec. 12.5.3), robots only "
+        "aggregate on the dirt spots, which never run out"))] = True
+    count_radius: Annotated[float, Field(gt=0, le=100, description=(
+        "Radius (m) of the counting zones, concentric with the first two dirt zones (share_at_spot_0/1)"))] = 0.1
     sticky_speed: Annotated[float, Field(gt=0, le=1, description=(
         "Speed factor on sticky zones (1 = not sticky; 0.2 = a fifth of the commanded speed)"))] = 0.25
     k: Annotated[float, Field(ge=0, le=1000, description=(
@@ -170,6 +184,7 @@ class TrophallaxisMemory(BehaviourMemory):
     ask: np.ndarray  # (N,) bool: ask the neighbours this step (just picked or dropped)
     on_sticky: np.ndarray  # (N,) bool, after the last physics step
     forward: np.ndarray  # (N,) forward speed commanded this step (m/s, before the sticky slow-down)
+    on_target: np.ndarray  # (N,) bool: on a dirt spot after the last physics step (pickup off: stay)
     world: dict[str, Any] = field(default_factory=dict)  # per-zone counts, accumulators, grids (not per-robot)
 
 
@@ -258,14 +273,15 @@ class Trophallaxis(BaseBehaviour):
     SENSORS = frozenset({"ir", "neighbours"})
     METRICS = ("dirt_remaining", "dirt_delivered", "time_to_clean_s", "loaded_fraction", "mean_x1", "mean_x2",
                "x1_dirt_corr", "x2_dump_corr", "exchange_error", "loaded_on_sticky_share",
-               "delivered_dump_0", "delivered_dump_1")
+               "delivered_dump_0", "delivered_dump_1", "share_at_spot_0", "share_at_spot_1")
     DESCRIPTION = "Virtual-nectar gradients to dirt and dump, collective cleaning (Schmickl & Crailsheim, 001 12.5)"
 
     def init(self, n: int, params: TrophallaxisParams, rng: np.random.Generator) -> TrophallaxisMemory:
         return TrophallaxisMemory(
             x=np.zeros((n, 2)), hops=np.full((n, 2), float(params.hop_max)), loaded=np.zeros(n, bool),
             goal=rng.uniform(-math.pi, math.pi, n), phase=rng.integers(0, 10000, n),
-            ask=np.zeros(n, bool), on_sticky=np.zeros(n, bool), forward=np.zeros(n))
+            ask=np.zeros(n, bool), on_sticky=np.zeros(n, bool), forward=np.zeros(n),
+            on_target=np.zeros(n, bool))
 
     def neighbour_range(self, params: TrophallaxisParams) -> float:
         return params.comm_range
@@ -315,6 +331,10 @@ class Trophallaxis(BaseBehaviour):
         rel = mem.goal - obs.heading
         v = params.speed * m.max_speed
         left, right = steer(np.stack([np.cos(rel), np.sin(rel)], axis=1), v)
+        if not params.pickup and params.mode != "random":
+            stay = mem.on_target & ~escape
+            left[stay] = 0.0
+            right[stay] = 0.0
         mem.forward = (left + right) / 2.0
         slow = np.where(mem.on_sticky, params.sticky_speed, 1.0)
         led = np.where(loaded[:, None], np.asarray(BLUE, np.uint8), np.asarray(RED, np.uint8))
@@ -342,7 +362,7 @@ class Trophallaxis(BaseBehaviour):
         in_dirt = [zone_contains(z, pos) & alive for z in dirt_zones]
         real_dirt = np.zeros(n, bool)
         for z, inside in enumerate(in_dirt):
-            if w["dirt"][z] > 0:
+            if w["dirt"][z] > 0 or not params.pickup:
                 real_dirt |= inside
         on_dump = _in_any(dump_zones, pos) & alive
         fp, liar = _faulty_rows(sim.swarm.ids, params)
@@ -381,7 +401,7 @@ class Trophallaxis(BaseBehaviour):
         # pick up on dirt (particles permitting), drop on the dump
         was_loaded = mem.loaded & alive
         empty = ~mem.loaded & alive
-        for z, inside in enumerate(in_dirt):
+        for z, inside in enumerate(in_dirt if params.pickup else []):
             cand = np.flatnonzero(inside & empty)
             take = cand[: int(min(len(cand), w["dirt"][z]))]
             mem.loaded[take] = True
@@ -402,6 +422,7 @@ class Trophallaxis(BaseBehaviour):
         # where the robots are now: sticky zones for the next step, densities, sticky traffic
         now = sim.swarm.pos
         mem.on_sticky = _in_any(_zones(sim, "sticky"), now)
+        mem.on_target = _in_any(dirt_zones, now) if not params.pickup else np.zeros(n, bool)
         ld = mem.loaded & alive
         w["loaded_steps"] += int(ld.sum())
         w["loaded_sticky_steps"] += int((ld & mem.on_sticky).sum())
@@ -414,6 +435,7 @@ class Trophallaxis(BaseBehaviour):
         alive = sim.swarm.alive
         pos = sim.swarm.pos[alive]
         x = mem.x[alive]
+        dirt = _zones(sim, "dirt")
         delivered = w["delivered"]
         return {
             "dirt_remaining": float(w["dirt"].sum()),
@@ -428,6 +450,7 @@ class Trophallaxis(BaseBehaviour):
             "loaded_on_sticky_share": w["loaded_sticky_steps"] / w["loaded_steps"] if w["loaded_steps"] else 0.0,
             "delivered_dump_0": float(delivered[0]) if len(delivered) > 0 else 0.0,
             "delivered_dump_1": float(delivered[1]) if len(delivered) > 1 else 0.0,
+            **{f"share_at_spot_{z}": _share_within(pos, dirt, z, params.count_radius) for z in range(2)},
         }
 
     def fields(self, sim: Simulation, mem: TrophallaxisMemory, params: TrophallaxisParams) -> dict[str, np.ndarray]:
@@ -464,6 +487,13 @@ class Trophallaxis(BaseBehaviour):
         out = -out if hop else out
         names = ("hop1_map", "hop2_map") if hop else ("x1_map", "x2_map")
         return {names[c]: out[:, c].reshape(ny, nx) for c in range(2)}
+
+
+def _share_within(pos: np.ndarray, zones: list[Any], z: int, radius: float) -> float:
+    """Fraction of the robots within ``radius`` of zone ``z``'s centre (the chapter's counting zone)."""
+    if z >= len(zones) or len(pos) == 0:
+        return 0.0
+    return float((norm(pos - np.asarray(zones[z].center, dtype=float)) <= radius).mean())
 
 
 def _closeness_corr(x: np.ndarray, pos: np.ndarray, zones: list[Any]) -> float:

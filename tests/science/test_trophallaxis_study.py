@@ -19,6 +19,8 @@ SHORT_STEPS = 1000  # runs compared at step 1000 only (random walkers, liar)
 STICKY_STEPS = 1600
 CLEANING = ("trophallaxis-cleaning", "trophallaxis-cleaning-random", "trophallaxis-cleaning-hop-count",
             "trophallaxis-false-positive", "trophallaxis-liar")
+PERCEPTION = ("trophallaxis-perception", "trophallaxis-perception-hop-count")
+PERCEPTION_SEEDS = range(2)
 STICKY = ("trophallaxis-sticky-k0", "trophallaxis-sticky-k10", "trophallaxis-sticky-k35")
 
 
@@ -31,6 +33,7 @@ def runs() -> dict[str, list[dict]]:
     short = {"trophallaxis-cleaning-random", "trophallaxis-liar"}
     jobs = [Job(p, s, steps=SHORT_STEPS if p in short else CLEAN_STEPS) for p in CLEANING for s in SEEDS]
     jobs += [Job(p, s, steps=STICKY_STEPS) for p in STICKY for s in SEEDS]
+    jobs += [Job(p, s, steps=SHORT_STEPS) for p in PERCEPTION for s in PERCEPTION_SEEDS]
     out: dict[str, list[dict]] = {}
     for r in run_many(jobs):
         out.setdefault(r["preset"], []).append(r)
@@ -96,3 +99,15 @@ def test_adaptive_consumption_cleans_at_least_10_percent_faster_on_sticky_patche
     record_property("time to clean (s) per seed (k = 0, 10, 35)", [t[p] for p in STICKY])
     k0, k10 = (_median(runs[p], "time_to_clean_s") for p in STICKY[:2])
     assert k0 > 0 and 0 < k10 <= 0.9 * k0
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "Not reproduced: with two spots (r 4 and 8 cm, counting circles of 10 cm) the trophallaxis swarm does not "
+    "choose the bigger spot: about 13% of the robots end in each counting zone (medians of 2 seeds at step "
+    "1000 and up to 2000; hop count the same). Robots reach the spots but do not stay in the crowd there; "
+    "raising theta_aggregation (1, 5, 20) or lowering c_1 did not change it. Figures in the README."))
+def test_collective_perception_most_robots_choose_the_bigger_spot(runs, record_property):
+    troph = [_median(runs["trophallaxis-perception"], f"share_at_spot_{z}") for z in (0, 1)]
+    hop = [_median(runs["trophallaxis-perception-hop-count"], f"share_at_spot_{z}") for z in (0, 1)]
+    record_property("share in the counting zones (small, big): trophallaxis, hop count", (troph, hop))
+    assert troph[1] > 2 * troph[0] and troph[1] > 0.3
