@@ -49,6 +49,12 @@ motors stop unless it escapes a collision): the chapter's robots "just
 aggregated in high densities in the target areas"; with the ascent rule
 alone a robot at the peak hears no one higher and drives off.
 
+Gates (Sec. 12.5.4): ``trail_crossings`` counts loaded robots crossing the
+perpendicular bisector of the first dirt and dump centres toward the dump,
+``trail_left_share`` the share of them that crossed left of the dirt-to-dump
+axis (0.5 when none yet): with a wall with two gates on the bisector, the
+share of trail traffic through the left gate.
+
 Sticky patches (Sec. 12.5.6): zones of kind "sticky" slow robots, kept in
 the behaviour: a robot whose centre is on one has its commanded wheel speeds
 scaled by ``sticky_speed`` (the robot's zone is taken after each physics
@@ -273,7 +279,8 @@ class Trophallaxis(BaseBehaviour):
     SENSORS = frozenset({"ir", "neighbours"})
     METRICS = ("dirt_remaining", "dirt_delivered", "time_to_clean_s", "loaded_fraction", "mean_x1", "mean_x2",
                "x1_dirt_corr", "x2_dump_corr", "exchange_error", "loaded_on_sticky_share",
-               "delivered_dump_0", "delivered_dump_1", "share_at_spot_0", "share_at_spot_1")
+               "delivered_dump_0", "delivered_dump_1", "share_at_spot_0", "share_at_spot_1",
+               "trail_crossings", "trail_left_share")
     DESCRIPTION = "Virtual-nectar gradients to dirt and dump, collective cleaning (Schmickl & Crailsheim, 001 12.5)"
 
     def init(self, n: int, params: TrophallaxisParams, rng: np.random.Generator) -> TrophallaxisMemory:
@@ -347,7 +354,7 @@ class Trophallaxis(BaseBehaviour):
             dirt, dumps = _zones(sim, "dirt"), _zones(sim, "dump")
             w.update(dirt=np.full(len(dirt), params.dirt_particles, dtype=np.int64),
                      delivered=np.zeros(len(dumps), dtype=np.int64), clean_at=-1.0, exchange_error=0.0,
-                     loaded_steps=0, loaded_sticky_steps=0,
+                     loaded_steps=0, loaded_sticky_steps=0, crossings=np.zeros(2, dtype=np.int64),
                      loaded_density=DensityGrid(sim.half_size), unloaded_density=DensityGrid(sim.half_size),
                      maps={}, map_step=-1)
         return w
@@ -400,6 +407,13 @@ class Trophallaxis(BaseBehaviour):
 
         # pick up on dirt (particles permitting), drop on the dump
         was_loaded = mem.loaded & alive
+        if dirt_zones and dump_zones:  # trail traffic: loaded robots crossing the dirt-dump bisector
+            a0, b0 = np.asarray(dirt_zones[0].center, float), np.asarray(dump_zones[0].center, float)
+            u, mid = b0 - a0, (a0 + b0) / 2
+            now = sim.swarm.pos
+            cross = was_loaded & ((pos - mid) @ u < 0) & ((now - mid) @ u >= 0)
+            left = (u[0] * (now[:, 1] - mid[1]) - u[1] * (now[:, 0] - mid[0])) > 0
+            w["crossings"] += [int((cross & left).sum()), int((cross & ~left).sum())]
         empty = ~mem.loaded & alive
         for z, inside in enumerate(in_dirt if params.pickup else []):
             cand = np.flatnonzero(inside & empty)
@@ -451,6 +465,8 @@ class Trophallaxis(BaseBehaviour):
             "delivered_dump_0": float(delivered[0]) if len(delivered) > 0 else 0.0,
             "delivered_dump_1": float(delivered[1]) if len(delivered) > 1 else 0.0,
             **{f"share_at_spot_{z}": _share_within(pos, dirt, z, params.count_radius) for z in range(2)},
+            "trail_crossings": float(w["crossings"].sum()),
+            "trail_left_share": float(w["crossings"][0] / w["crossings"].sum()) if w["crossings"].sum() else 0.5,
         }
 
     def fields(self, sim: Simulation, mem: TrophallaxisMemory, params: TrophallaxisParams) -> dict[str, np.ndarray]:

@@ -14,11 +14,12 @@ from app.batch import Job, at_step, run_many
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("trophallaxis")]
 
 SEEDS = range(3)
-CLEAN_STEPS = 1500  # 150 simulated seconds
+CLEAN_STEPS = 1300  # 130 simulated seconds
 SHORT_STEPS = 1000  # runs compared at step 1000 only (random walkers, liar)
 STICKY_STEPS = 1600
 CLEANING = ("trophallaxis-cleaning", "trophallaxis-cleaning-random", "trophallaxis-cleaning-hop-count",
             "trophallaxis-false-positive", "trophallaxis-liar")
+GATES = ("trophallaxis-gates", "trophallaxis-gates-asymmetric")
 PERCEPTION = ("trophallaxis-perception", "trophallaxis-perception-hop-count")
 PERCEPTION_SEEDS = range(2)
 STICKY = ("trophallaxis-sticky-k0", "trophallaxis-sticky-k10", "trophallaxis-sticky-k35")
@@ -34,6 +35,7 @@ def runs() -> dict[str, list[dict]]:
     jobs = [Job(p, s, steps=SHORT_STEPS if p in short else CLEAN_STEPS) for p in CLEANING for s in SEEDS]
     jobs += [Job(p, s, steps=STICKY_STEPS) for p in STICKY for s in SEEDS]
     jobs += [Job(p, s, steps=SHORT_STEPS) for p in PERCEPTION for s in PERCEPTION_SEEDS]
+    jobs += [Job(p, s, steps=SHORT_STEPS) for p in GATES for s in SEEDS]
     out: dict[str, list[dict]] = {}
     for r in run_many(jobs):
         out.setdefault(r["preset"], []).append(r)
@@ -68,6 +70,17 @@ def test_a_gradient_forms_from_dirt_to_dump(runs, record_property):
                     (round(c1, 2), round(c2, 2)))
     assert c1_0 == 0.0 and c2_0 == 0.0  # no nectar at the start
     assert c1 > 0.5 and c2 > 0.7
+
+
+def test_gates_symmetric_gates_share_the_trail_and_the_shorter_path_wins(runs, record_property):
+    sym = [r["final"]["trail_left_share"] for r in runs["trophallaxis-gates"]]
+    asym = [r["final"]["trail_left_share"] for r in runs["trophallaxis-gates-asymmetric"]]
+    record_property(f"share of loaded crossings through the left gate at step {SHORT_STEPS}: symmetric, asymmetric",
+                    (sym, asym))
+    for r in runs["trophallaxis-gates"] + runs["trophallaxis-gates-asymmetric"]:
+        assert r["final"]["trail_crossings"] >= 20  # trails through the gates carry dirt
+    assert 0.35 <= statistics.median(sym) <= 0.65
+    assert statistics.median(asym) >= 0.7 and min(asym) > max(sym)
 
 
 def test_a_false_positive_robot_is_overruled_and_a_liar_harms(runs, record_property):
