@@ -116,9 +116,10 @@ def test_adaptive_consumption_cleans_at_least_10_percent_faster_on_sticky_patche
 
 @pytest.mark.xfail(strict=True, reason=(
     "Not reproduced: with two spots (r 4 and 8 cm, counting circles of 10 cm) the trophallaxis swarm does not "
-    "choose the bigger spot: about 13% of the robots end in each counting zone (medians of 2 seeds at step "
-    "1000 and up to 2000; hop count the same). Robots reach the spots but do not stay in the crowd there; "
-    "raising theta_aggregation (1, 5, 20) or lowering c_1 did not change it. Figures in the README."))
+    "choose the bigger spot: about 13-14% of the robots end in each counting zone (medians of 2 seeds at step "
+    "1000; the same at 2000, and with hop count). The spots do not fill: robots chase their best neighbour, "
+    "and escape turns scatter them near the peak; theta_aggregation 1, 5, 20 and c_1 0.003 changed nothing. "
+    "Figures in the README."))
 def test_collective_perception_most_robots_choose_the_bigger_spot(runs, record_property):
     troph = [_median(runs["trophallaxis-perception"], f"share_at_spot_{z}") for z in (0, 1)]
     hop = [_median(runs["trophallaxis-perception-hop-count"], f"share_at_spot_{z}") for z in (0, 1)]
