@@ -20,6 +20,7 @@ STICKY_STEPS = 1600
 CLEANING = ("trophallaxis-cleaning", "trophallaxis-cleaning-random", "trophallaxis-cleaning-hop-count",
             "trophallaxis-false-positive", "trophallaxis-liar")
 GATES = ("trophallaxis-gates", "trophallaxis-gates-asymmetric")
+TWO_DUMPS = ("trophallaxis-two-dumps-strong", "trophallaxis-two-dumps-weak")
 PERCEPTION = ("trophallaxis-perception", "trophallaxis-perception-hop-count")
 PERCEPTION_SEEDS = range(2)
 STICKY = ("trophallaxis-sticky-k0", "trophallaxis-sticky-k10", "trophallaxis-sticky-k35")
@@ -36,6 +37,7 @@ def runs() -> dict[str, list[dict]]:
     jobs += [Job(p, s, steps=STICKY_STEPS) for p in STICKY for s in SEEDS]
     jobs += [Job(p, s, steps=SHORT_STEPS) for p in PERCEPTION for s in PERCEPTION_SEEDS]
     jobs += [Job(p, s, steps=SHORT_STEPS) for p in GATES for s in SEEDS]
+    jobs += [Job(p, s, steps=SHORT_STEPS) for p in TWO_DUMPS for s in PERCEPTION_SEEDS]
     out: dict[str, list[dict]] = {}
     for r in run_many(jobs):
         out.setdefault(r["preset"], []).append(r)
@@ -101,6 +103,16 @@ def test_adaptive_consumption_keeps_loaded_robots_off_sticky_patches(runs, recor
                     [round(share[p], 3) for p in STICKY])
     k0, k10, k35 = (share[p] for p in STICKY)
     assert k10 < 0.9 * k0 and k35 < 0.6 * k0
+
+
+def test_strongly_sticky_patches_send_the_swarm_to_the_farther_dump(runs, record_property):
+    got = {p: [(r["final"]["delivered_dump_0"], r["final"]["delivered_dump_1"]) for r in runs[p]] for p in TWO_DUMPS}
+    record_property(f"delivered (near dump, far dump) at step {SHORT_STEPS}: strongly, weakly sticky",
+                    (got[TWO_DUMPS[0]], got[TWO_DUMPS[1]]))
+    for near, far in got["trophallaxis-two-dumps-strong"]:
+        assert far > near and near + far >= 15
+    for near, far in got["trophallaxis-two-dumps-weak"]:
+        assert near > 2 * far
 
 
 @pytest.mark.xfail(strict=True, reason=(
