@@ -84,7 +84,8 @@ Fields: ``x1_map`` / ``x2_map`` (hop mode: ``hop1_map`` / ``hop2_map``, the
 lowest count heard), built as the chapter builds its gradient maps (Figs.
 12.16, 12.23): for each cell of a grid over the arena, the highest value a
 robot placed at its centre would hear from the robots in range with line of
-sight (0 where it hears none), recomputed every ``map_interval`` steps;
+sight (0 where it hears none; hop maps: ``hop_max``), recomputed every
+``map_interval`` steps;
 ``loaded_density`` / ``unloaded_density``, cumulative occupancy of loaded
 and of unloaded robots (Fig. 12.12).
 

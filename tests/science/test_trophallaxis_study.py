@@ -21,6 +21,7 @@ CLEANING = ("trophallaxis-cleaning", "trophallaxis-cleaning-random", "trophallax
             "trophallaxis-false-positive", "trophallaxis-liar")
 GATES = ("trophallaxis-gates", "trophallaxis-gates-asymmetric")
 TWO_DUMPS = ("trophallaxis-two-dumps-strong", "trophallaxis-two-dumps-weak")
+DENSITY = ("trophallaxis-density-25", "trophallaxis-density-250")  # 4% and 36% coverage, one seed each
 PERCEPTION = ("trophallaxis-perception", "trophallaxis-perception-hop-count")
 PERCEPTION_SEEDS = range(2)
 STICKY = ("trophallaxis-sticky-k0", "trophallaxis-sticky-k10", "trophallaxis-sticky-k35")
@@ -38,6 +39,7 @@ def runs() -> dict[str, list[dict]]:
     jobs += [Job(p, s, steps=SHORT_STEPS) for p in PERCEPTION for s in PERCEPTION_SEEDS]
     jobs += [Job(p, s, steps=SHORT_STEPS) for p in GATES for s in SEEDS]
     jobs += [Job(p, s, steps=SHORT_STEPS) for p in TWO_DUMPS for s in PERCEPTION_SEEDS]
+    jobs = [Job(p, 0, steps=SHORT_STEPS) for p in DENSITY] + jobs  # the longest runs first
     out: dict[str, list[dict]] = {}
     for r in run_many(jobs):
         out.setdefault(r["preset"], []).append(r)
@@ -83,6 +85,15 @@ def test_gates_symmetric_gates_share_the_trail_and_the_shorter_path_wins(runs, r
         assert r["final"]["trail_crossings"] >= 20  # trails through the gates carry dirt
     assert 0.35 <= statistics.median(sym) <= 0.65
     assert statistics.median(asym) >= 0.7 and min(asym) > max(sym)
+
+
+def test_cleaning_performance_peaks_at_an_intermediate_density(runs, record_property):
+    mid = _median(runs["trophallaxis-cleaning"], "dirt_delivered", SHORT_STEPS)
+    sparse = runs["trophallaxis-density-25"][0]["final"]["dirt_delivered"]
+    dense = runs["trophallaxis-density-250"][0]["final"]["dirt_delivered"]
+    record_property(f"dirt delivered at step {SHORT_STEPS} with 25, 100, 250 robots (4, 14, 36% coverage)",
+                    (sparse, mid, dense))
+    assert mid > 1.5 * sparse and mid > 1.5 * dense
 
 
 def test_a_false_positive_robot_is_overruled_and_a_liar_harms(runs, record_property):
