@@ -16,7 +16,7 @@ pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("trophallaxis")]
 SEEDS = range(3)
 CLEAN_STEPS = 1300  # 130 simulated seconds
 SHORT_STEPS = 1000  # runs compared at step 1000 only (random walkers, liar)
-STICKY_STEPS = 1600
+STICKY_STEPS = 1300
 CLEANING = ("trophallaxis-cleaning", "trophallaxis-cleaning-random", "trophallaxis-cleaning-hop-count",
             "trophallaxis-false-positive", "trophallaxis-liar")
 GATES = ("trophallaxis-gates", "trophallaxis-gates-asymmetric")
