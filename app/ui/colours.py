@@ -45,8 +45,9 @@ _STOPS = np.array([
 
 
 def heatmap(grid: np.ndarray, alpha: float = 0.75) -> np.ndarray:
-    """RGBA image (ny, nx, 4) uint8 of ``grid`` scaled to its own range, row 0 on top
-    (an image's first row is its top, the grid's first row is the arena's lowest y)."""
+    """RGBA image (ny, nx, 4) uint8 of ``grid`` scaled to its own range, rows as in the grid:
+    viser lays an image's first row along the plane's -y edge, which is the arena's lowest y
+    (checked on a screenshot against a field whose peak is at a known zone)."""
     g = np.asarray(grid, dtype=float)
     finite = np.isfinite(g)
     lo = g[finite].min() if finite.any() else 0.0
@@ -57,4 +58,4 @@ def heatmap(grid: np.ndarray, alpha: float = 0.75) -> np.ndarray:
     f = (x - k)[..., None]
     rgb = _STOPS[k] * (1 - f) + _STOPS[k + 1] * f
     a = np.full((*g.shape, 1), 255 * alpha)
-    return np.concatenate([rgb, a], axis=-1)[::-1].astype(np.uint8)
+    return np.concatenate([rgb, a], axis=-1).astype(np.uint8)

@@ -82,9 +82,9 @@ def test_robot_colours_show_leds_grey_when_off_and_black_when_dead():
     assert linear(np.array([128, 128, 128]))[0] < 128  # linear RGB is darker in numbers than sRGB
 
 
-def test_heatmap_puts_the_arenas_low_y_at_the_images_bottom():
+def test_heatmap_keeps_the_grids_rows_for_viser():
     grid = np.zeros((4, 5))
-    grid[0, 2] = 1.0  # lowest y row
+    grid[0, 2] = 1.0  # lowest y row: viser draws an image's first row at the plane's -y edge
     img = heatmap(grid)
     assert img.shape == (4, 5, 4) and img.dtype == np.uint8
-    assert img[-1, 2, :3].sum() > img[0, 2, :3].sum()
+    assert img[0, 2, :3].sum() > img[-1, 2, :3].sum() and img[0, 2, 3] > 0
