@@ -19,10 +19,11 @@ SHORT_STEPS = 1000  # runs compared at step 1000 only (random walkers, liar)
 STICKY_STEPS = 1300
 CLEANING = ("trophallaxis-cleaning", "trophallaxis-cleaning-random", "trophallaxis-cleaning-hop-count",
             "trophallaxis-false-positive", "trophallaxis-liar")
-GATES = ("trophallaxis-gates", "trophallaxis-gates-asymmetric")
+GATES = ("trophallaxis-gates", "trophallaxis-gates-asymmetric-mild", "trophallaxis-gates-asymmetric")
 TWO_DUMPS = ("trophallaxis-two-dumps-strong", "trophallaxis-two-dumps-weak")
 DENSITY = ("trophallaxis-density-25", "trophallaxis-density-250")  # 4% and 36% coverage, one seed each
 PERCEPTION = ("trophallaxis-perception", "trophallaxis-perception-hop-count")
+RATIO_SERIES = ("trophallaxis-perception-ratio-1", "trophallaxis-perception", "trophallaxis-perception-ratio-3")
 PERCEPTION_SEEDS = range(2)
 STICKY = ("trophallaxis-sticky-k0", "trophallaxis-sticky-k10", "trophallaxis-sticky-k35")
 
@@ -36,7 +37,7 @@ def runs() -> dict[str, list[dict]]:
     short = {"trophallaxis-cleaning-random", "trophallaxis-liar"}
     jobs = [Job(p, s, steps=SHORT_STEPS if p in short else CLEAN_STEPS) for p in CLEANING for s in SEEDS]
     jobs += [Job(p, s, steps=STICKY_STEPS) for p in STICKY for s in SEEDS]
-    jobs += [Job(p, s, steps=SHORT_STEPS) for p in PERCEPTION for s in PERCEPTION_SEEDS]
+    jobs += [Job(p, s, steps=SHORT_STEPS) for p in {*PERCEPTION, *RATIO_SERIES} for s in PERCEPTION_SEEDS]
     jobs += [Job(p, s, steps=SHORT_STEPS) for p in GATES for s in SEEDS]
     jobs += [Job(p, s, steps=SHORT_STEPS) for p in TWO_DUMPS for s in PERCEPTION_SEEDS]
     jobs = [Job(p, 0, steps=SHORT_STEPS) for p in DENSITY] + jobs  # the longest runs first
@@ -148,3 +149,20 @@ def test_collective_perception_most_robots_choose_the_bigger_spot(runs, record_p
     hop = [_median(runs["trophallaxis-perception-hop-count"], f"share_at_spot_{z}") for z in (0, 1)]
     record_property("share in the counting zones (small, big): trophallaxis, hop count", (troph, hop))
     assert troph[1] > 2 * troph[0] and troph[1] > 0.3
+
+
+def test_gates_a_milder_asymmetry_gives_a_milder_preference(runs, record_property):
+    shares = {p: _median(runs[p], "trail_left_share") for p in GATES}
+    record_property("median trail share through the shorter gate: symmetric, mild, strong", list(shares.values()))
+    sym, mild, strong = (shares[p] for p in GATES)
+    assert mild > 0.55 and sym < mild < strong
+
+
+def test_collective_perception_the_split_grows_with_the_size_ratio(runs, record_property):
+    split = {}
+    for p in RATIO_SERIES:
+        big, small = _median(runs[p], "share_at_spot_1"), _median(runs[p], "share_at_spot_0")
+        split[p] = big / max(small, 0.01)
+    record_property("big / small share over radius ratios 1, 2, 3", [round(v, 2) for v in split.values()])
+    equal, _, three = (split[p] for p in RATIO_SERIES)
+    assert 0.6 < equal < 1.6 and three > 1.3 and three > equal
