@@ -77,6 +77,25 @@ def steer(target: np.ndarray, speed: float, turn_in_place: float = math.pi / 3) 
     return np.clip(left, -speed, speed), np.clip(right, -speed, speed)
 
 
+def random_turns(turn_left: np.ndarray, turn_dir: np.ndarray, p_turn: float, max_turn_steps: int,
+                 rng: np.random.Generator, mask: np.ndarray | None = None) -> np.ndarray:
+    """The random walk's turns, shared by every behaviour that wanders: a robot
+    not turning starts a turn with probability ``p_turn`` per step, for 1 to
+    ``max_turn_steps`` steps, left or right at random. Counts the turns down
+    in place and returns the robots turning this step (only those in ``mask``).
+    """
+    n = len(turn_left)
+    start = (turn_left == 0) & (rng.random(n) < p_turn)
+    if mask is not None:
+        start &= mask
+    k = int(start.sum())
+    turn_left[start] = rng.integers(1, max_turn_steps + 1, k)
+    turn_dir[start] = np.where(rng.random(k) < 0.5, -1.0, 1.0)
+    turning = turn_left > 0 if mask is None else mask & (turn_left > 0)
+    turn_left[turning] -= 1
+    return turning
+
+
 def led_by_state(state: np.ndarray, colours: tuple[tuple[int, int, int], ...]) -> np.ndarray:
     return np.asarray(colours, dtype=np.uint8)[state]
 

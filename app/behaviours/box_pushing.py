@@ -64,7 +64,7 @@ import numpy as np
 from pydantic import Field
 
 from app.behaviours import register
-from app.behaviours.base import BLUE, GREEN, RED, YELLOW, BaseBehaviour, BehaviourParams
+from app.behaviours.base import BLUE, GREEN, RED, YELLOW, BaseBehaviour, BehaviourParams, random_turns
 from app.sim.interface import BehaviourMemory, Command, Observation
 
 if TYPE_CHECKING:
@@ -247,11 +247,7 @@ class BoxPushing(BaseBehaviour):
         v = np.full(n, p.speed * m.max_speed)
 
         # FIND-BOX: RANDOM-WALK (straight runs, random rotations)
-        start = (mem.turn_left == 0) & (rng.random(n) < p.p_turn)
-        mem.turn_left[start] = rng.integers(1, p.max_turn_steps + 1, int(start.sum()))
-        mem.turn_dir[start] = np.where(rng.random(int(start.sum())) < 0.5, -1.0, 1.0)
-        turning = mem.turn_left > 0
-        mem.turn_left[turning] -= 1
+        turning = random_turns(mem.turn_left, mem.turn_dir, p.p_turn, p.max_turn_steps, rng)
         find = st == FIND_BOX
         cmd[find & turning] = np.where(mem.turn_dir[find & turning] > 0, LEFT_ROTATE, RIGHT_ROTATE)
         # MOVE-TO-BOX: SEEK-BOX

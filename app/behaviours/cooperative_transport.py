@@ -48,7 +48,7 @@ import numpy as np
 from pydantic import Field
 
 from app.behaviours import register
-from app.behaviours.base import BLUE, RED, BaseBehaviour, BehaviourParams, steer
+from app.behaviours.base import BLUE, RED, BaseBehaviour, BehaviourParams, random_turns, steer
 from app.sim.geometry import zone_contains
 from app.sim.interface import BehaviourMemory, Command, Observation
 from app.sim.light import GOAL_CELL_AZIMUTHS
@@ -116,7 +116,7 @@ class CooperativeTransport(BaseBehaviour):
     def step(self, obs: Observation, mem: CooperativeTransportMemory, p: CooperativeTransportParams,
              rng: np.random.Generator) -> Command:
         assert obs.ir is not None and obs.red_camera is not None and obs.goal_light is not None
-        n, m = obs.n, obs.model
+        m = obs.model
         v = p.speed * m.max_speed
         st = mem.state
         gripping = (st == ALIGN) | (st == PULL)
@@ -128,11 +128,7 @@ class CooperativeTransport(BaseBehaviour):
         st[(st == PULL) & (np.abs(nest) > p.realign)] = ALIGN
 
         # SEARCH: straight runs and random rotations
-        start = (mem.turn_left == 0) & (rng.random(n) < p.p_turn)
-        mem.turn_left[start] = rng.integers(1, p.max_turn_steps + 1, int(start.sum()))
-        mem.turn_dir[start] = np.where(rng.random(int(start.sum())) < 0.5, -1.0, 1.0)
-        turning = mem.turn_left > 0
-        mem.turn_left[turning] -= 1
+        turning = random_turns(mem.turn_left, mem.turn_dir, p.p_turn, p.max_turn_steps, rng)
         left = np.where(turning, -v * mem.turn_dir, v)
         right = np.where(turning, v * mem.turn_dir, v)
         # APPROACH: steer to the red light

@@ -34,6 +34,7 @@ from app.behaviours.base import (
     BaseBehaviour,
     PuckMetricParams,
     puck_metrics,
+    random_turns,
     steer,
 )
 from app.sim.interface import BehaviourMemory, Command, Observation
@@ -105,13 +106,9 @@ class Deneubourg(BaseBehaviour):
 
         # random walk with avoidance of walls and robots
         v = params.speed * m.max_speed
-        start = (mem.turn_left == 0) & (rng.random(n) < params.p_turn)
-        mem.turn_left[start] = rng.integers(1, params.max_turn_steps + 1, int(start.sum()))
-        mem.turn_dir[start] = np.where(rng.random(int(start.sum())) < 0.5, -1.0, 1.0)
-        turning = mem.turn_left > 0
+        turning = random_turns(mem.turn_left, mem.turn_dir, params.p_turn, params.max_turn_steps, rng)
         left = np.where(turning, -v * mem.turn_dir, v)
         right = np.where(turning, v * mem.turn_dir, v)
-        mem.turn_left[turning] -= 1
         avoid = obs.ir.max(axis=1, initial=0.0) > params.avoid_threshold
         if avoid.any():
             al, ar = steer(-vector_sum(obs.ir[avoid], np.asarray(m.ir_angles)), v)

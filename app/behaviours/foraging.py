@@ -68,7 +68,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from app.behaviours import register
-from app.behaviours.base import BLUE, GREEN, RED, YELLOW, BaseBehaviour, BehaviourParams, steer
+from app.behaviours.base import BLUE, GREEN, RED, YELLOW, BaseBehaviour, BehaviourParams, random_turns, steer
 from app.sim.camera import pick_per_robot
 from app.sim.interface import BehaviourMemory, Command, Observation
 from app.sim.sensors import vector_sum
@@ -321,12 +321,7 @@ class Foraging(BaseBehaviour):
 
         # driving
         wander = (st == SEARCHING) | (st == LOCAL)
-        start = wander & (mem.turn_left == 0) & (rng.random(n) < p.p_turn)
-        k = int(start.sum())
-        mem.turn_left[start] = rng.integers(1, p.max_turn_steps + 1, k)
-        mem.turn_dir[start] = np.where(rng.random(k) < 0.5, -1.0, 1.0)
-        turning = wander & (mem.turn_left > 0)
-        mem.turn_left[turning] -= 1
+        turning = random_turns(mem.turn_left, mem.turn_dir, p.p_turn, p.max_turn_steps, rng, mask=wander)
         left = np.where(turning, -v * mem.turn_dir, v)
         right = np.where(turning, v * mem.turn_dir, v)
         desired = np.full(n, np.nan)  # bearing to steer to (robot frame)

@@ -59,6 +59,7 @@ from app.behaviours.base import (
     PuckMetricParams,
     led_by_state,
     puck_metrics,
+    random_turns,
     steer,
 )
 from app.sim.camera import CameraView, LocalMap, local_map, pick_per_robot
@@ -169,12 +170,7 @@ def vfh(desired: np.ndarray, obs: Observation, view: CameraView, lm: LocalMap, f
 
 def wander(mem: ProbSeekMemory, mask: np.ndarray, params: ProbSeekParams, rng: np.random.Generator) -> np.ndarray:
     """Desired heading (N,) of scanning robots: straight on, with random turns."""
-    n = len(mask)
-    start = mask & (mem.turn_left == 0) & (rng.random(n) < params.p_turn)
-    mem.turn_left[start] = rng.integers(1, params.max_turn_steps + 1, int(start.sum()))
-    mem.turn_dir[start] = np.where(rng.random(int(start.sum())) < 0.5, -1.0, 1.0)
-    turning = mask & (mem.turn_left > 0)
-    mem.turn_left[turning] -= 1
+    turning = random_turns(mem.turn_left, mem.turn_dir, params.p_turn, params.max_turn_steps, rng, mask=mask)
     return np.where(turning, mem.turn_dir * math.pi / 2, 0.0)
 
 

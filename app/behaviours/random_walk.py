@@ -17,7 +17,7 @@ import numpy as np
 from pydantic import Field
 
 from app.behaviours import register
-from app.behaviours.base import GREEN, YELLOW, BaseBehaviour, BehaviourParams, steer
+from app.behaviours.base import GREEN, YELLOW, BaseBehaviour, BehaviourParams, random_turns, steer
 from app.sim.interface import BehaviourMemory, Command, Observation
 from app.sim.sensors import vector_sum
 
@@ -56,13 +56,9 @@ class RandomWalk(BaseBehaviour):
         assert obs.ir is not None
         m = obs.model
         v = params.speed * m.max_speed
-        start = (mem.turn_left == 0) & (rng.random(obs.n) < params.p_turn)
-        mem.turn_left[start] = rng.integers(1, params.max_turn_steps + 1, int(start.sum()))
-        mem.turn_dir[start] = np.where(rng.random(int(start.sum())) < 0.5, -1.0, 1.0)
-        turning = mem.turn_left > 0
+        turning = random_turns(mem.turn_left, mem.turn_dir, params.p_turn, params.max_turn_steps, rng)
         left = np.where(turning, -v * mem.turn_dir, v)
         right = np.where(turning, v * mem.turn_dir, v)
-        mem.turn_left[turning] -= 1
 
         avoid = obs.ir.max(axis=1, initial=0.0) > params.avoid_threshold
         mem.avoiding = avoid

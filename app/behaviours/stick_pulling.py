@@ -40,7 +40,7 @@ import numpy as np
 from pydantic import Field
 
 from app.behaviours import register
-from app.behaviours.base import BLUE, GREEN, RED, YELLOW, BaseBehaviour, BehaviourParams, steer
+from app.behaviours.base import BLUE, GREEN, RED, YELLOW, BaseBehaviour, BehaviourParams, random_turns, steer
 from app.sim.interface import BehaviourMemory, Command, Observation
 from app.sim.sensors import vector_sum
 
@@ -108,7 +108,7 @@ class StickPulling(BaseBehaviour):
     def step(self, obs: Observation, mem: StickPullingMemory, p: StickPullingParams,
              rng: np.random.Generator) -> Command:
         assert obs.ir is not None
-        n, m = obs.n, obs.model
+        m = obs.model
         v = p.speed * m.max_speed
         st = mem.state
         # timers: PULL and LEAVE end, WAIT times out (the stick drops back)
@@ -122,11 +122,7 @@ class StickPulling(BaseBehaviour):
         st[done & (st == LEAVE) & ~to_leave] = SEARCH
         mem.ignore[mem.ignore > 0] -= 1
 
-        start = (mem.turn_left == 0) & (rng.random(n) < p.p_turn)
-        mem.turn_left[start] = rng.integers(1, p.max_turn_steps + 1, int(start.sum()))
-        mem.turn_dir[start] = np.where(rng.random(int(start.sum())) < 0.5, -1.0, 1.0)
-        turning = mem.turn_left > 0
-        mem.turn_left[turning] -= 1
+        turning = random_turns(mem.turn_left, mem.turn_dir, p.p_turn, p.max_turn_steps, rng)
         left = np.where(turning, -v * mem.turn_dir, v)
         right = np.where(turning, v * mem.turn_dir, v)
         moving = (st == SEARCH) | (st == LEAVE)
