@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from app.behaviours import get_behaviour
 from app.live.errors import Conflict, Invalid, NotFound, validate_params
 from app.presets import Preset, PresetError, build_simulation
 from app.sim.commands import AddRobots, KillRobots, RemoveBarrier, RemoveRobots, SetParams
@@ -78,6 +79,7 @@ class Session:
         self.steps_per_second = 0.0
         self.spec = spec
         self.sim = self._build(spec)
+        self._objects = self._object_meta(self.sim)
         self.stop_at: int | None = spec.preset.steps
         self.running = running
         self._anchor()
@@ -90,12 +92,25 @@ class Session:
         if robots > self.max_robots:
             raise Invalid(f"robots: {robots} is above the limit max_robots_per_session={self.max_robots}",
                           ("body", "robots"))
-        cls = spec.preset.resolved_params().__class__
-        validate_params(cls, spec.params, spec.preset.params)
+        # checked here first so that a bad override is a 422 naming the field
+        validate_params(get_behaviour(spec.preset.behaviour).Params, spec.params, spec.preset.params)
         try:
             return build_simulation(spec.preset, seed=spec.seed, robots=spec.robots, overrides=spec.params)
         except (PresetError, ValueError) as e:
             raise Invalid(str(e), ("body",)) from None
+
+    @staticmethod
+    def _object_meta(sim: Simulation) -> tuple[tuple[str, ...], np.ndarray]:
+        """Kind and colour of every physics object row; they do not change during a run. The
+        pucks of random puck sets come after ``world.objects``, and their colour is their type."""
+        n = len(sim.physics.object_radii)
+        objs = sim.world.objects
+        kinds = tuple(o.kind for o in objs) + ("puck",) * (n - len(objs))
+        colours = np.zeros(n, dtype=np.int64)
+        colours[: len(objs)] = [o.colour for o in objs]
+        if sim.pucks.count:
+            colours[sim.pucks.rows] = sim.pucks.types
+        return kinds, colours
 
     def _anchor(self) -> None:
         self._anchor_wall = self._rate_wall = time.perf_counter()
@@ -194,6 +209,7 @@ class Session:
         with self.lock:
             self.spec = spec
             self.sim = sim
+            self._objects = self._object_meta(sim)
             self.stop_at = spec.preset.steps
             self.error = None
             self.generation += 1
@@ -270,20 +286,16 @@ class Session:
         with self.lock:
             sim, sw = self.sim, self.sim.swarm
             obj_pos, obj_angle = sim.physics.object_state()
-            kinds = [o.kind for o in sim.world.objects] + ["puck"] * (len(obj_pos) - len(sim.world.objects))
-            colours = np.array([o.colour for o in sim.world.objects] + [0] * (len(kinds) - len(sim.world.objects)),
-                               dtype=np.int64)
+            kinds, colours = self._objects
             on_floor = np.ones(len(kinds), dtype=bool)
-            pucks = sim.pucks
-            if pucks.count:
-                colours[pucks.rows] = pucks.types
-                on_floor[pucks.rows] = pucks.on_floor
+            if sim.pucks.count:
+                on_floor[sim.pucks.rows] = sim.pucks.on_floor
             state = getattr(sim.mem, "state", None)
             return Snapshot(
                 session_id=self.id, generation=self.generation, step=sim.step_count, time=sim.time,
                 ids=sw.ids.copy(), pos=sw.pos.copy(), heading=sw.heading.copy(), alive=sw.alive.copy(),
                 led=sw.led.copy(), state=None if state is None else np.asarray(state).copy(),
-                object_pos=obj_pos, object_angle=obj_angle, object_kinds=tuple(kinds), object_colours=colours,
+                object_pos=obj_pos, object_angle=obj_angle, object_kinds=kinds, object_colours=colours,
                 object_on_floor=on_floor,
                 half_size=sim.half_size, barriers=tuple(sim.barriers), status=self.status,
             )

@@ -17,8 +17,8 @@ import numpy as np
 import viser
 
 from app.live.errors import LabError
-from app.live.manager import SessionManager
-from app.live.session import Session
+from app.live.manager import SessionManager, find_preset
+from app.live.session import RunSpec, Session
 from app.presets import preset_ids
 from app.ui.param_controls import coerce, controls
 
@@ -141,12 +141,15 @@ class Panel:
             names = list(s.sim.recorder.names)
             self.metric_choice = names[1] if len(names) > 1 else names[0]
             metric = gui.add_dropdown("Plot", tuple(names), initial_value=self.metric_choice)
-            metric.on_update(lambda e: setattr(self, "metric_choice", e.target.value))
             self.plot = gui.add_uplot(
                 data=(np.zeros(1), np.zeros(1)),
                 series=({"label": "time (s)"}, {"label": self.metric_choice, "stroke": "#1f5eea", "width": 2}),
                 scales={"x": {"time": False}}, aspect=1.6)
-            metric.on_update(lambda e: self._replot())
+
+            def choose(event: Any) -> None:
+                self.metric_choice = event.target.value
+                self.replot()
+            metric.on_update(choose)
             download = gui.add_button("Download metrics CSV")
 
             def send(event: Any) -> None:
@@ -167,9 +170,6 @@ class Panel:
 
     # -- actions --------------------------------------------------------
     def _load(self, preset_id: str) -> None:
-        from app.live.manager import find_preset
-        from app.live.session import RunSpec
-
         preset = find_preset(preset_id)
         self.session.load(RunSpec(preset=preset, seed=preset.seed))
 
@@ -202,7 +202,7 @@ class Panel:
         finally:
             self._syncing = False
 
-    def _replot(self) -> None:
+    def replot(self) -> None:
         series = self.session.metrics_series()
         name = self.metric_choice
         if name not in series:

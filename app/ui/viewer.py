@@ -19,6 +19,7 @@ import time
 import numpy as np
 import viser
 
+from app.live.errors import LabError
 from app.live.manager import SessionManager
 from app.live.session import Session
 from app.settings import Settings
@@ -101,16 +102,14 @@ class SessionViewer:
                 self.panel.refresh_status()
                 choice = self.panel.field_choice
                 self.scene.show_field(None if choice == NO_FIELD else self._field(choice))
-                self.panel._replot()
+                self.panel.replot()
         self.frames += 1
         return stream.rate
 
     def _field(self, name: str) -> np.ndarray | None:
         try:
             return self.session.field(name)[0]
-        except KeyError:
-            return None
-        except Exception:
+        except LabError:  # the field went with a preset load: no heatmap until one is chosen again
             return None
 
     def _on_click(self, event: viser.SceneClickEvent) -> None:

@@ -21,6 +21,24 @@ def lab():
     manager.close()
 
 
+@pytest.fixture
+def viewer_of():
+    """A viewer (no stream) of a fresh session of any preset, closed after the test."""
+    opened = []
+
+    def make(preset_id):
+        settings = Settings()
+        manager = SessionManager(settings)
+        session = manager.create(preset_id, running=False)
+        viewer = SessionViewer(session, manager, settings, stream=False)
+        opened.append((viewer, manager))
+        return session, viewer
+    yield make
+    for viewer, manager in opened:
+        viewer.close()
+        manager.close()
+
+
 def _down_at(viewer, x, y):
     class Click:
         ray_origin = (x, y, 2.0)
@@ -90,29 +108,15 @@ def test_the_hub_opens_and_closes_a_viewer_with_each_session():
         manager.close()
 
 
-def test_clicking_the_floor_sets_a_flocking_goal():
-    settings = Settings()
-    manager = SessionManager(settings)
-    session = manager.create("flocking-thesis", running=False)
-    viewer = SessionViewer(session, manager, settings, stream=False)
-    try:
-        viewer.panel.click_mode = "set goal"
-        viewer._on_click(_down_at(viewer, 0.7, -0.4))
-        p = session.sim.params
-        assert p.goal_enabled and (p.goal_x, p.goal_y) == pytest.approx((0.7, -0.4))
-    finally:
-        viewer.close()
-        manager.close()
+def test_clicking_the_floor_sets_a_flocking_goal(viewer_of):
+    session, viewer = viewer_of("flocking-thesis")
+    viewer.panel.click_mode = "set goal"
+    viewer._on_click(_down_at(viewer, 0.7, -0.4))
+    p = session.sim.params
+    assert p.goal_enabled and (p.goal_x, p.goal_y) == pytest.approx((0.7, -0.4))
 
 
-def test_the_scene_draws_every_puck_of_the_puck_sets():
-    settings = Settings()
-    manager = SessionManager(settings)
-    session = manager.create("cachecons-types-2", running=False)
-    viewer = SessionViewer(session, manager, settings, stream=False)
-    try:
-        viewer.frame()
-        assert viewer.scene.pucks is not None and len(viewer.scene._puck_rows) == session.sim.pucks.count == 60
-    finally:
-        viewer.close()
-        manager.close()
+def test_the_scene_draws_every_puck_of_the_puck_sets(viewer_of):
+    session, viewer = viewer_of("cachecons-types-2")
+    viewer.frame()
+    assert viewer.scene.pucks is not None and len(viewer.scene._puck_rows) == session.sim.pucks.count == 60
