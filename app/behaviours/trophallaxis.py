@@ -195,6 +195,15 @@ class TrophallaxisMemory(BehaviourMemory):
     world: dict[str, Any] = field(default_factory=dict)  # per-zone counts, accumulators, grids (not per-robot)
 
 
+def exchange_pairs(pairs: Pairs, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The unordered pairs (a, b), a < b, of directed ``pairs`` and their stability cap
+    1 / (1 + max(deg_a, deg_b)): a pair's weight is min(D, cap) (also used by energy_trophallaxis)."""
+    one = pairs.i < pairs.j
+    a, b = pairs.i[one], pairs.j[one]
+    deg = np.bincount(pairs.i, minlength=n)
+    return a, b, 1.0 / (1.0 + np.maximum(deg[a], deg[b]))
+
+
 def exchange(x: np.ndarray, pairs: Pairs, D: np.ndarray | float, n: int) -> np.ndarray:
     """The change of ``x`` (N,) or (N, C) by the pairwise exchange of eq. 12.4:
     in every unordered pair the richer robot gives the fraction w of the
@@ -203,10 +212,7 @@ def exchange(x: np.ndarray, pairs: Pairs, D: np.ndarray | float, n: int) -> np.n
     out = np.zeros_like(x2d, dtype=float)
     if pairs.count == 0 or n == 0:
         return out.reshape(x.shape)
-    one = pairs.i < pairs.j
-    a, b = pairs.i[one], pairs.j[one]
-    deg = np.bincount(pairs.i, minlength=n)
-    cap = 1.0 / (1.0 + np.maximum(deg[a], deg[b]))
+    a, b, cap = exchange_pairs(pairs, n)
     d = np.broadcast_to(np.asarray(D, dtype=float), (x2d.shape[1],))
     for col in range(x2d.shape[1]):  # one per nectar, not per robot
         flow = np.minimum(d[col], cap) * (x2d[b, col] - x2d[a, col])  # from b to a

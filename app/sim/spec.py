@@ -84,7 +84,8 @@ class Barrier(_Strict):
     thickness: Annotated[float, Field(gt=0, le=1)] = 0.01
 
 
-ZoneKind = Literal["nest", "dump", "dirt", "dock", "sticky", "light", "stick"]  # stick: a stick in its hole
+ZoneKind = Literal["nest", "dump", "dirt", "dock", "sticky", "light", "stick",  # stick: a stick in its hole
+                   "work"]  # work: a working site that consumes energy (energy_trophallaxis)
 
 
 class Zone(_Strict):

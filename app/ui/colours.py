@@ -16,6 +16,7 @@ ZONE_COLOURS = {
     "sticky": (200, 120, 200),
     "light": (255, 250, 180),
     "stick": (120, 70, 30),
+    "work": (240, 140, 60),
 }
 
 PUCK_COLOURS = np.array([
