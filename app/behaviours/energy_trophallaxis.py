@@ -5,7 +5,9 @@ with the virtual nectar x replaced by a real energy budget E per robot:
 
 - every alive robot consumes ``consumption`` (energy units per second)
   every step, a fixed amount ("subtracting c_i"), never more than it holds;
-  a robot on a zone of kind ``work`` (the working site) spends
+  a robot working on a zone of kind ``work`` (the working site: any robot
+  there that is not seeking energy; seekers only pass through, as the
+  chapter's workers "leave the working area" below theta_recharge) spends
   ``work_power`` more: that is the work done, the energy the site consumes;
 - energy is gained only on a charging station (a zone of kind ``dock``):
   ``charge_power`` per second, up to the capacity ``E_max`` (the a_i term);
@@ -25,7 +27,7 @@ E_max (Hz): an empty robot's LED is dark, a full one blinks at ``blink_max``
 (keep it at most 1 / (2 dt) for the blinking to show in the viewer: 5 Hz at
 0.1 s steps). The LED is on in the first half of each blink cycle (a per-robot
 phase advanced by f dt each step), in the colour of the robot's state: blue
-charging, yellow working, red hungry (E < theta_recharge), green rich.
+charging, yellow working, red seeking energy, green rich.
 Receivers read their neighbours' blink frequencies within ``comm_range``
 (line of sight, as trophallaxis senses neighbours: one sparse pair read,
 vectorised). With ``signal`` "honest" the LED is driven by the battery, so
@@ -36,20 +38,25 @@ and a liar (``liar_id`` / ``liar_fraction``, as in trophallaxis) shows
 has no way to make its claim: the setting changes nothing
 (``liar_claim_error``: the largest |shown - real| energy of any liar, 0).
 
-Navigation (Sec. 12.5.8): every ``tau`` steps (a per-robot phase) a robot
-below theta_recharge (the digest's OCR fix of the printed ">=") turns toward
-the neighbour blinking fastest, a robot at or above it toward the one
-blinking slowest; only if that neighbour blinks faster (slower) than the
-robot's own battery would make it blink: uphill (downhill). A robot that sees
-nobody walks at random (a new heading with probability ``p_turn`` per step);
+Navigation (Sec. 12.5.8): a robot that falls below theta_recharge (the
+digest's OCR fix of the printed ">=") seeks energy until it holds
+theta_recharge + ``recharge_margin`` (0: the chapter's rule, no hysteresis;
+the margin is this lab's addition, see the README for what it changes).
+Every ``tau`` steps (a per-robot phase) a seeking robot turns toward the
+neighbour blinking fastest, any other toward the one blinking slowest; with
+``follow`` "relative" only if that neighbour blinks faster (slower) than the
+robot's own battery would make it blink (uphill, downhill), with "absolute"
+only if it blinks faster (slower) than f(theta_recharge) (the "high" and
+"low" frequencies of the text read as fixed levels). A robot with no such
+neighbour walks at random (a new heading with probability ``p_turn`` per step);
 ``mode`` "random" walks at random always (the no-signal baseline: energy is
 still charged, spent and passed on). "The less energy a robot has, the slower
 it will move": speed x (min_speed + (1 - min_speed) E / E_max), and an empty
 robot stands still until a neighbour gives it energy. The escape turn of
 collision avoidance fires when the largest IR reading exceeds
 ``theta_turn_away``. A robot on a station stays there while charging (below
-``charge_until`` E_max); with ``work_hold`` a robot on the working site with
-E >= theta_recharge stays and works. Both are docked: they do not escape.
+``charge_until`` E_max); with ``work_hold`` a robot working on the working
+site stays there. Both are docked: they do not escape.
 
 Measurement. Every robot's energy carries a tracer: the part that came from
 a station (``q``, charged energy; transfers carry it in proportion, and
@@ -61,12 +68,13 @@ work through other robots. ``work_flow`` is the rate of station energy spent
 on the working site (units/s, an exponential average with time constant
 ``flow_window``). Trails: ``trail_density`` (field) is the cumulative
 occupancy of robots off stations and working sites; ``trail_contrast`` is
-the share of it in the middle of the corridor from the first station to the
-first working site (``corridor_width`` wide, the middle 60% of the centre
-line) over that corridor's share of the floor off the zones: 1 for a uniform
-spread, above 1 where robots use a trail. ``rich_density`` /
-``hungry_density`` are the cumulative occupancies of robots at or above /
-below theta_recharge (the counterpart of Fig. 12.12's loaded / unloaded).
+its mean per cell on the corridor from the first station to the first
+working site (``corridor_width`` wide) over its mean per cell off the
+corridor, both at 20-80% of the station-to-work distance from the station:
+1 where no direction is preferred (a crowd around the station is not a
+trail), above 1 where robots use the corridor. ``rich_density`` /
+``hungry_density`` are the cumulative occupancies of robots not seeking /
+seeking energy (the counterpart of Fig. 12.12's loaded / unloaded).
 
 The chapter gives no numbers for any of this; the defaults are chosen for the
 Jasmine-sized presets (those of trophallaxis-cleaning) and documented in the
@@ -100,6 +108,10 @@ class EnergyTrophallaxisParams(BehaviourParams):
     mode: Annotated[Literal["blink", "random"], Field(description=(
         "Navigation: 'blink' (hungry robots toward fast blinkers, rich toward slow, Sec. 12.5.8) or 'random' "
         "(random walk only, the no-signal baseline)"))] = "blink"
+    follow: Annotated[Literal["relative", "absolute"], Field(description=(
+        "Which neighbours count: 'relative' (any neighbour blinking faster / slower than the robot's own battery "
+        "would) or 'absolute' (a hungry robot follows only neighbours blinking faster than f(theta_recharge), a "
+        "rich one only slower)"))] = "relative"
     signal: Annotated[Literal["honest", "claimed"], Field(description=(
         "What the LED shows: 'honest' (driven by the battery: the real energy) or 'claimed' (a software value: "
         "liars show liar_energy; the counterfactual)"))] = "honest"
@@ -108,17 +120,18 @@ class EnergyTrophallaxisParams(BehaviourParams):
         "Energy of every robot at the start and of robots added later (energy units, <= E_max)"))] = 60.0
     theta_recharge: Annotated[float, Field(ge=0, le=1e6, description=(
         "Theta^recharge (energy units, <= E_max): below it a robot seeks fast blinkers, at or above it slow ones"))] \
-        = 50.0
+        = 30.0
     consumption: Annotated[float, Field(ge=0, le=1e6, description=(
-        "Energy every alive robot consumes (energy units per second)"))] = 1.0
+        "Energy every alive robot consumes (energy units per second)"))] = 0.2
     work_power: Annotated[float, Field(ge=0, le=1e6, description=(
-        "Extra energy a robot on the working site spends working (energy units per second)"))] = 3.0
+        "Extra energy a robot working on the working site spends (energy units per second)"))] = 5.0
     charge_power: Annotated[float, Field(ge=0, le=1e6, description=(
-        "Energy a robot on a charging station gains (energy units per second, up to E_max)"))] = 20.0
-    theta_full: Annotated[float, Field(ge=0, le=1e6, description=(
-        "Energy (units, theta_recharge <= theta_full <= E_max) a robot that fell below theta_recharge seeks "
-        "(and stays on a station) until it holds; = theta_recharge: no hysteresis, the chapter's literal rule"))] \
-        = 90.0
+        "Energy a robot on a charging station gains (energy units per second, up to E_max)"))] = 40.0
+    charge_until: Annotated[float, Field(gt=0, le=1, description=(
+        "A robot on a station stays (docked, charging) until its energy reaches this fraction of E_max"))] = 0.95
+    recharge_margin: Annotated[float, Field(ge=0, le=1e6, description=(
+        "Hysteresis (energy units): a robot that fell below theta_recharge seeks energy until it holds "
+        "theta_recharge + recharge_margin (at most E_max); 0: the chapter's rule"))] = 10.0
     D: Annotated[float, Field(ge=0, le=0.5, description=(
         "D: fraction of the energy difference the richer robot of a pair gives per step (capped at "
         "1 / (1 + the larger degree))"))] = 0.2
@@ -141,7 +154,7 @@ class EnergyTrophallaxisParams(BehaviourParams):
     theta_turn_away: Annotated[float, Field(ge=0, le=1, description=(
         "IR reading (fraction of the range) above which a robot escapes"))] = 0.6
     work_hold: Annotated[bool, Field(description=(
-        "A robot on the working site with E >= theta_recharge stays there and works"))] = True
+        "A robot working on the working site (not seeking energy) stays there"))] = True
     liar_id: Annotated[int, Field(ge=-1, le=10**9, description=(
         "Robot id configured to claim liar_energy whatever it holds; -1 none"))] = -1
     liar_fraction: Annotated[float, Field(ge=0, le=1, description=(
@@ -155,17 +168,20 @@ class EnergyTrophallaxisParams(BehaviourParams):
 
     @model_validator(mode="after")
     def _within_capacity(self) -> EnergyTrophallaxisParams:
-        for name in ("E0", "theta_recharge", "theta_full", "liar_energy"):
+        for name in ("E0", "theta_recharge", "liar_energy"):
             if getattr(self, name) > self.E_max:
                 raise ValueError(f"{name} ({getattr(self, name)}) exceeds E_max ({self.E_max})")
-        if self.theta_full < self.theta_recharge:
-            raise ValueError(f"theta_full ({self.theta_full}) is below theta_recharge ({self.theta_recharge})")
         return self
+
+    @property
+    def theta_full(self) -> float:
+        """The energy a seeking robot seeks until it holds."""
+        return min(self.theta_recharge + self.recharge_margin, self.E_max)
 
 
 @dataclass
 class EnergyTrophallaxisMemory(BehaviourMemory):
-    E: np.ndarray  # (N,) energy (units)
+    energy: np.ndarray  # (N,) energy E (units)
     q: np.ndarray  # (N,) the part of E that came from a station (tracer)
     shown: np.ndarray  # (N,) the energy the LED shows (its blink frequency)
     visited: np.ndarray  # (N,) bool: ever stood on a station
@@ -183,21 +199,20 @@ def blink_frequency(energy: np.ndarray, params: EnergyTrophallaxisParams) -> np.
     return params.blink_max * np.clip(energy, 0.0, None) / params.E_max
 
 
-def transfer(E: np.ndarray, q: np.ndarray, pairs: Pairs, D: float) -> tuple[np.ndarray, np.ndarray, float]:
+def transfer(e: np.ndarray, q: np.ndarray, pairs: Pairs, D: float) -> tuple[np.ndarray, np.ndarray, float]:
     """One step of energy trophallaxis over ``pairs``: (dE, dq, energy moved).
     In each unordered pair the richer robot gives min(D, cap) of the difference;
     the station tracer ``q`` travels in the donor's proportion q / E."""
-    n = len(E)
-    dE, dq = np.zeros(n), np.zeros(n)
+    n = len(e)
     if pairs.count == 0 or n == 0:
-        return dE, dq, 0.0
+        return np.zeros(n), np.zeros(n), 0.0
     a, b, cap = exchange_pairs(pairs, n)
-    flow = np.minimum(D, cap) * (E[b] - E[a])  # from b to a (negative: from a to b)
-    share = np.divide(q, E, out=np.zeros(n), where=E > 0)
+    flow = np.minimum(D, cap) * (e[b] - e[a])  # from b to a (negative: from a to b)
+    share = np.divide(q, e, out=np.zeros(n), where=e > 0)
     carried = flow * np.where(flow > 0, share[b], share[a])
-    dE = np.bincount(a, weights=flow, minlength=n) - np.bincount(b, weights=flow, minlength=n)
-    dq = np.bincount(a, weights=carried, minlength=n) - np.bincount(b, weights=carried, minlength=n)
-    return dE, dq, float(np.abs(flow).sum())
+    de: np.ndarray = np.bincount(a, weights=flow, minlength=n) - np.bincount(b, weights=flow, minlength=n)
+    dq: np.ndarray = np.bincount(a, weights=carried, minlength=n) - np.bincount(b, weights=carried, minlength=n)
+    return de, dq, float(np.abs(flow).sum())
 
 
 def _within(pairs: Pairs, r: float) -> Pairs:
@@ -232,8 +247,8 @@ class EnergyTrophallaxis(BaseBehaviour):
 
     def init(self, n: int, params: EnergyTrophallaxisParams, rng: np.random.Generator) -> EnergyTrophallaxisMemory:
         return EnergyTrophallaxisMemory(
-            E=np.full(n, params.E0), q=np.zeros(n), shown=np.full(n, params.E0), visited=np.zeros(n, bool),
-            seeking=np.full(n, params.E0 < params.theta_recharge),
+            energy=np.full(n, params.E0), q=np.zeros(n), shown=np.full(n, params.E0), visited=np.zeros(n, bool),
+            seeking=np.full(n, params.theta_recharge > params.E0),
             goal=rng.uniform(-math.pi, math.pi, n), phase=rng.integers(0, 10000, n), blink=rng.random(n),
             on_station=np.zeros(n, bool), on_work=np.zeros(n, bool))
 
@@ -245,23 +260,25 @@ class EnergyTrophallaxis(BaseBehaviour):
              rng: np.random.Generator) -> Command:
         assert obs.ir is not None and obs.neighbours is not None
         n, m = obs.n, obs.model
-        E = mem.E
+        e = mem.energy
         hungry = mem.seeking
         goal = mem.goal
         seen = _within(obs.neighbours, params.comm_range)
-        sees = seen.per_robot(n) > 0
         if params.mode == "blink":
             # hungry robots climb the blink frequency, rich ones descend it: one sign flip
             sign = np.where(hungry, 1.0, -1.0)
             value = sign[seen.i] * blink_frequency(mem.shown, params)[seen.j]  # the LEDs they see
-            own = sign * blink_frequency(E, params)  # what its own battery would show
+            own = sign * blink_frequency(e, params)  # what its own battery would show
+            if params.follow == "absolute":  # only 'high' (hungry) or 'low' (rich) blinkers count
+                cut = sign[seen.i] * blink_frequency(np.asarray(params.theta_recharge), params)
+                value = np.where(value > cut, value, -np.inf)
             best = best_neighbour(seen, value, n)
             has = best >= 0
             better = np.zeros(n, bool)
             better[has] = value[best[has]] > own[has]
             turn = better & ((obs.step + mem.phase) % params.tau == 0)
             goal[turn] = seen.bearing[best[turn]]
-            wander = ~sees
+            wander = ~better
         else:
             wander = np.ones(n, bool)
         wander &= rng.random(n) < params.p_turn
@@ -277,10 +294,10 @@ class EnergyTrophallaxis(BaseBehaviour):
 
         rel = mem.goal - obs.heading
         left, right = steer(np.stack([np.cos(rel), np.sin(rel)], axis=1), 1.0)
-        level = np.clip(E / params.E_max, 0.0, 1.0)
+        level = np.clip(e / params.E_max, 0.0, 1.0)
         v = params.speed * m.max_speed * (params.min_speed + (1.0 - params.min_speed) * level)
-        v[E <= 0] = 0.0
-        charging = mem.on_station & hungry
+        v[e <= 0] = 0.0
+        charging = mem.on_station & (e < params.charge_until * params.E_max)
         working = mem.on_work & ~hungry & params.work_hold
         v[charging | working] = 0.0  # docked: charging or working
 
@@ -306,37 +323,37 @@ class EnergyTrophallaxis(BaseBehaviour):
         assert obs.neighbours is not None
         w = self._world(sim, mem, params)
         alive, dt = obs.alive, obs.dt
-        E, q = mem.E.copy(), mem.q.copy()
-        total_before = float(E.sum())
+        e, q = mem.energy.copy(), mem.q.copy()
+        total_before = float(e.sum())
 
         # trophallaxis: richer to poorer, among the robots that stood in range when they sensed
-        dE, dq, moved = transfer(E, q, _within(obs.neighbours, params.transfer_range), params.D)
-        E += dE
+        de, dq, moved = transfer(e, q, _within(obs.neighbours, params.transfer_range), params.D)
+        e += de
         q += dq
-        np.clip(q, 0.0, E, out=q)  # the tracer is a label: float residue never leaves E
+        np.clip(q, 0.0, e, out=q)  # the tracer is a label: float residue never leaves e
 
         # consumption: a fixed amount, more on the working site, never more than held
         now = sim.swarm.pos
         on_station = _in_kind(sim, "dock", now) & alive
         on_work = _in_kind(sim, "work", now) & alive
         base = params.consumption * dt * alive
-        extra = params.work_power * dt * on_work
+        extra = params.work_power * dt * (on_work & ~mem.seeking)  # seekers only pass through
         want = base + extra
-        used = np.minimum(want, np.maximum(E, 0.0))
+        used = np.minimum(want, np.maximum(e, 0.0))
         work = np.divide(used * extra, want, out=np.zeros_like(used), where=want > 0)
-        share = np.divide(q, E, out=np.zeros_like(E), where=E > 0)
+        share = np.divide(q, e, out=np.zeros_like(e), where=e > 0)
         station_work = work * share
-        E -= used
+        e -= used
         q -= used * share
-        np.clip(q, 0.0, np.maximum(E, 0.0), out=q)
+        np.clip(q, 0.0, np.maximum(e, 0.0), out=q)
 
         # charging on a station, up to the capacity
-        gain = np.where(on_station, np.clip(np.minimum(params.charge_power * dt, params.E_max - E), 0.0, None), 0.0)
-        E += gain
+        gain = np.where(on_station, np.clip(np.minimum(params.charge_power * dt, params.E_max - e), 0.0, None), 0.0)
+        e += gain
         q += gain
 
         charged, consumed = float(gain.sum()), float(used.sum())
-        w["error"] = max(w["error"], abs(float(E.sum()) - total_before - (charged - consumed)))
+        w["error"] = max(w["error"], abs(float(e.sum()) - total_before - (charged - consumed)))
         w["charged"] += charged
         w["consumed"] += consumed
         w["transferred"] += moved
@@ -345,18 +362,18 @@ class EnergyTrophallaxis(BaseBehaviour):
         w["work_never"] += float(station_work[~mem.visited].sum())
         w["flow"] += (float(station_work.sum()) / dt - w["flow"]) * min(1.0, dt / params.flow_window)
 
-        mem.E, mem.q = E, q
+        mem.energy, mem.q = e, q
         mem.visited |= on_station
-        mem.seeking = (E < params.theta_recharge) | (mem.seeking & (E < params.theta_full))
+        mem.seeking = (e < params.theta_recharge) | (mem.seeking & (e < params.theta_full))
         mem.on_station, mem.on_work = on_station, on_work
-        shown = E.copy()
+        shown = e.copy()
         liar = _liar_rows(sim.swarm.ids, params) & alive
         if params.signal == "claimed":  # a software LED: a liar shows what it likes
             shown[liar] = params.liar_energy
         mem.shown = shown
         if liar.any():
-            w["claim_error"] = max(w["claim_error"], float(np.abs(shown[liar] - E[liar]).max()))
-        sim.swarm.energy = E.copy()  # the core's per-robot energy column, for snapshots
+            w["claim_error"] = max(w["claim_error"], float(np.abs(shown[liar] - e[liar]).max()))
+        sim.swarm.energy = e.copy()  # the core's per-robot energy column, for snapshots
 
         off_zones = alive & ~on_station & ~on_work
         w["trail"].add(now[off_zones])
@@ -369,16 +386,16 @@ class EnergyTrophallaxis(BaseBehaviour):
                 params: EnergyTrophallaxisParams) -> dict[str, float]:
         w = self._world(sim, mem, params)
         alive = sim.swarm.alive
-        E = mem.E[alive]
-        k = max(len(E), 1)
+        e = mem.energy[alive]
+        k = max(len(e), 1)
         return {
-            "mean_energy": float(E.mean()) if len(E) else 0.0,
-            "energy_std": float(E.std()) if len(E) else 0.0,
-            "energy_total": float(mem.E.sum()),
+            "mean_energy": float(e.mean()) if len(e) else 0.0,
+            "energy_std": float(e.std()) if len(e) else 0.0,
+            "energy_total": float(mem.energy.sum()),
             "hungry_fraction": float(mem.seeking[alive].sum() / k),
             "charging_fraction": float(mem.on_station[alive].sum() / k),
             "working_fraction": float(mem.on_work[alive].sum() / k),
-            "depleted_fraction": float((E <= 0).sum() / k),
+            "depleted_fraction": float((e <= 0).sum() / k),
             "visited_fraction": float(mem.visited[alive].sum() / k),
             "charged_total": w["charged"],
             "consumed_total": w["consumed"],
@@ -401,14 +418,15 @@ class EnergyTrophallaxis(BaseBehaviour):
 
 
 def trail_contrast(sim: Simulation, grid: DensityGrid, width: float) -> float:
-    """Share of the off-zone occupancy in the middle of the corridor from the first
-    station to the first working site, over the corridor's share of the off-zone
-    floor (cells by their centres). 1: spread evenly; 0 before any count or
-    without a station and a working site."""
+    """Occupancy per cell on the corridor from the first station to the first working
+    site over occupancy per cell off it, both at the same distances from the station
+    (the middle ``CORRIDOR_SPAN`` of the centre distance) and off the zones, so that a
+    crowd around the station alone does not count as a trail. 1: no preferred
+    direction; 0 before any count or without a station and a working site."""
     docks = [z for z in sim.world.zones if z.kind == "dock"]
     works = [z for z in sim.world.zones if z.kind == "work"]
-    total = grid.counts.sum()
-    if not docks or not works or total == 0:
+    counts = grid.counts
+    if not docks or not works or counts.sum() == 0:
         return 0.0
     hw, hh = sim.half_size
     gx = -hw + (np.arange(grid.nx) + 0.5) * 2 * hw / grid.nx
@@ -419,14 +437,16 @@ def trail_contrast(sim: Simulation, grid: DensityGrid, width: float) -> float:
         free &= ~zone_contains(z, cells)
     a, b = np.asarray(docks[0].center, float), np.asarray(works[0].center, float)
     u = b - a
-    t = (cells - a) @ u / float(u @ u)
-    off = np.abs((cells - a) @ np.array([-u[1], u[0]])) / float(np.sqrt(u @ u))
-    corridor = free & (t >= CORRIDOR_SPAN[0]) & (t <= CORRIDOR_SPAN[1]) & (off <= width / 2)
-    if not corridor.any():
+    length = float(np.sqrt(u @ u))
+    r = np.sqrt(((cells - a) ** 2).sum(axis=1)) / length
+    off = np.abs((cells - a) @ np.array([-u[1], u[0]])) / length
+    band = free & (r >= CORRIDOR_SPAN[0]) & (r <= CORRIDOR_SPAN[1])
+    on = band & (off <= width / 2) & ((cells - a) @ u > 0)
+    rest = band & ~on
+    if not on.any() or not rest.any():
         return 0.0
-    counts = grid.counts
-    share = counts[corridor].sum() / max(counts[free].sum(), 1)
-    return float(share / (corridor.sum() / free.sum()))
+    mean_rest = counts[rest].mean()
+    return float(counts[on].mean() / mean_rest) if mean_rest > 0 else 0.0
 
 
 register(EnergyTrophallaxis)
