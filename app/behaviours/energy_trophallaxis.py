@@ -72,7 +72,9 @@ its mean per cell on the corridor from the first station to the first
 working site (``corridor_width`` wide) over its mean per cell off the
 corridor, both at 20-80% of the station-to-work distance from the station:
 1 where no direction is preferred (a crowd around the station is not a
-trail), above 1 where robots use the corridor. ``rich_density`` /
+trail), above 1 where robots use the corridor. ``axis_position`` is the
+robots' median position on the line from the station (0) to the working
+site (1): its swings show a swarm that commutes as one crowd. ``rich_density`` /
 ``hungry_density`` are the cumulative occupancies of robots not seeking /
 seeking energy (the counterpart of Fig. 12.12's loaded / unloaded).
 
@@ -240,7 +242,7 @@ class EnergyTrophallaxis(BaseBehaviour):
     METRICS = ("mean_energy", "energy_std", "energy_total", "hungry_fraction", "charging_fraction",
                "working_fraction", "depleted_fraction", "visited_fraction", "charged_total", "consumed_total",
                "transferred_total", "work_energy", "work_from_station", "work_from_station_never_charged",
-               "never_charged_work_share", "work_flow", "conservation_error", "trail_contrast",
+               "never_charged_work_share", "work_flow", "conservation_error", "trail_contrast", "axis_position",
                "liar_claim_error")
     DESCRIPTION = ("Real energy budgets passed to poorer neighbours, honest LED blinking by energy, trails between "
                    "charging stations and a working site (Schmickl & Crailsheim's proposal, 001 12.5.8)")
@@ -407,6 +409,7 @@ class EnergyTrophallaxis(BaseBehaviour):
             "work_flow": w["flow"],
             "conservation_error": w["error"],
             "trail_contrast": trail_contrast(sim, w["trail"], params.corridor_width),
+            "axis_position": axis_position(sim, sim.swarm.pos[alive]),
             "liar_claim_error": w["claim_error"],
         }
 
@@ -415,6 +418,18 @@ class EnergyTrophallaxis(BaseBehaviour):
         w = self._world(sim, mem, params)
         return {"trail_density": w["trail"].grid(), "rich_density": w["rich"].grid(),
                 "hungry_density": w["hungry"].grid()}
+
+
+def axis_position(sim: Simulation, pos: np.ndarray) -> float:
+    """Median position of the robots along the line from the first station's centre
+    (0) to the first working site's (1); 0 without both or without robots."""
+    docks = [z for z in sim.world.zones if z.kind == "dock"]
+    works = [z for z in sim.world.zones if z.kind == "work"]
+    if not docks or not works or len(pos) == 0:
+        return 0.0
+    a, b = np.asarray(docks[0].center, float), np.asarray(works[0].center, float)
+    u = b - a
+    return float(np.median((pos - a) @ u / float(u @ u)))
 
 
 def trail_contrast(sim: Simulation, grid: DensityGrid, width: float) -> float:

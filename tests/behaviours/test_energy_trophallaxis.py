@@ -13,6 +13,7 @@ from app.behaviours.base import BLUE, GREEN, OFF, RED, YELLOW
 from app.behaviours.energy_trophallaxis import (
     EnergyTrophallaxis,
     EnergyTrophallaxisParams,
+    axis_position,
     blink_frequency,
     trail_contrast,
     transfer,
@@ -262,6 +263,8 @@ def test_fields_are_cumulative_grids_and_trail_contrast_reads_the_corridor():
     for name in ("trail_density", "rich_density", "hungry_density", "robot_density"):
         assert f[name].ndim == 2 and f[name].shape == f["robot_density"].shape
     assert f["trail_density"].sum() == pytest.approx(1.0)
+    assert axis_position(sim, np.array([[-0.2, -0.2], [0.1, 0.1], [0.2, 0.2]])) == pytest.approx(0.75)
+    assert axis_position(sim, np.zeros((0, 2))) == 0.0
     grid = DensityGrid(sim.half_size)
     assert trail_contrast(sim, grid, 0.15) == 0.0  # nothing counted yet
     side = np.linspace(-0.2975, 0.2975, 120)  # 10 x 10 points in every 5 cm cell

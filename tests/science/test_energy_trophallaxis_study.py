@@ -124,3 +124,29 @@ def test_a_liar_cannot_lie_with_the_honest_signal_unlike_the_information_liar(ru
         assert r["final"]["depleted_fraction"] == 0.0
     assert late[CLAIMED] >= 0.85 * late[MAIN]  # a lying LED misdirects but injects no energy: small harm
     assert lied < 0.5 * clean  # the information liar's value enters the exchange: it ruins the task
+
+
+def test_the_swarm_commutes_between_station_and_work_as_one_crowd(runs, record_property):
+    """Not a prediction of the chapter: what forms instead of a standing trail.
+    Both rules steer a robot toward a neighbour, so the swarm stays one crowd;
+    transfers even out its energy, so its robots cross theta_recharge together."""
+    sd = {p: [round(float(_late(r, "axis_position").std()), 3) for r in runs[p]] for p in (MAIN, RANDOM)}
+    swing = [(round(float(_late(r, "hungry_fraction").min()), 2), round(float(_late(r, "hungry_fraction").max()), 2))
+             for r in runs[MAIN]]
+    record_property("sd of the median position on the station (0) - work (1) line, 150-300 s: blink, random", sd)
+    record_property("share of robots seeking energy, 150-300 s (min, max): blink", swing)
+    assert min(sd[MAIN]) >= 0.08 and min(sd[MAIN]) > 4 * max(sd[RANDOM])
+    for lo, hi in swing:
+        assert lo <= 0.05 and hi >= 0.95
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "Not reproduced: the chapter expects a turn-over of individuals (some robots seeking energy while others "
+    "work, a standing trail between them). Here the whole swarm turns over at once: over 150-300 s the share of "
+    "robots seeking energy swings between 0.00 and 0.99-1.00 in every run of the main preset (and 0.00-0.03 to "
+    "1.00 with the chapter's rule, theta 20 and 40), while the crowd's median position on the station-work line "
+    "swings between 0.30 and 0.65-0.76. Lower D (0.05, 0.01) did not break the synchrony. Figures in the README."))
+def test_turn_over_is_individual_some_robots_seek_while_others_work(runs, record_property):
+    for r in runs[MAIN]:
+        h = _late(r, "hungry_fraction")
+        assert h.min() >= 0.1 and h.max() <= 0.9
