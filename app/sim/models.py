@@ -114,6 +114,22 @@ MODELS: dict[str, RobotModel] = {
         ir_aperture=math.radians(60.0),
         description="Jasmine-like micro-robot: 3 cm body, 10 cm/s, 6 IR sectors",
     ),
+    # Jasmine III of the kinetic energy-foraging study (001 Sec. 12.6): the
+    # same 3 cm body and IR ring, at the v = 30 cm/s of the chapter's coverage
+    # estimate (Sec. 12.6.2, eq. 12.17); docking contacts are the dock's slots.
+    "jasmine3": RobotModel(
+        name="jasmine3",
+        radius=0.015,
+        wheel_base=0.024,
+        max_speed=0.30,
+        mass=0.05,
+        motor_force=0.25,
+        ir_angles=_ring(6),
+        ir_range=0.06,
+        ir_exponent=2.0,
+        ir_aperture=math.radians(60.0),
+        description="Jasmine III of the energy-foraging study (001 Sec. 12.6): 3 cm body, 30 cm/s, 6 IR sectors",
+    ),
     # Kube & Zhang's box-pushing micro-robots (004). The paper gives the
     # sensors (2 forward IR obstacle sensors, a touch switch, 2 box
     # photocells, 4 upward goal photocells, an idle wheel) but no size or

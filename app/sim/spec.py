@@ -96,6 +96,7 @@ class Zone(_Strict):
     center: Vec2
     radius: Metres | None = None
     size: tuple[Metres, Metres] | None = None
+    slots: Annotated[int, Field(ge=1, le=100)] | None = None  # dock: charging slots (app/sim/docks.py), default 1
 
     @model_validator(mode="after")
     def _shape_fields(self) -> Zone:
@@ -103,6 +104,8 @@ class Zone(_Strict):
             raise ValueError("a circle zone needs radius")
         if self.shape == "rect" and self.size is None:
             raise ValueError("a rect zone needs size")
+        if self.slots is not None and self.kind != "dock":
+            raise ValueError("slots: only a zone of kind 'dock' has charging slots")
         return self
 
 
