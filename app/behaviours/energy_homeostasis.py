@@ -33,7 +33,8 @@ Two-line docking: a slot's direct signal reaches ``dock_signal_range``; a
 charging robot broadcasts "station busy" over the larger ``busy_range``.
 Signals are a vectorised distance check (radio through walls; the listeners
 are the few robots looking for a dock), not ``range_bearing.Messages``.
-A slot claimed by an approaching robot sends no direct signal.
+A slot claimed by an approaching robot sends no direct signal; egoistic
+robots that hear the same free slot compete for it (one of them, at random, gets it).
 
 Knowledge strategies (the global information is reduced step by step):
 
@@ -319,18 +320,16 @@ class EnergyHomeostasis(BaseBehaviour):
             free = np.flatnonzero(~taken)
             k, d_free = _nearest(obs.pos[rows], slots.pos[free])
             hear = np.flatnonzero(d_free <= p.dock_signal_range)
-            # each free slot goes to the nearest robot that hears it
-            order = hear[np.argsort(d_free[hear], kind="stable")]
-            claimed = set()
-            for i in order:
-                s = int(free[k[i]])
-                if s not in claimed:
-                    claimed.add(s)
-                    r = rows[i]
-                    mem.slot[r] = s
-                    role[r] = SEARCH
-                    mem.goal[r] = slots.pos[s]
-                    mem.has_goal[r] = True
+            # each free slot goes to one of the robots that hear it, at random: they compete for it
+            # (the nearest winning every time starves a robot jammed second in line)
+            order = rng.permutation(hear)
+            _, first = np.unique(k[order], return_index=True)
+            win = order[first]
+            r, s = rows[win], free[k[win]]
+            mem.slot[r] = s
+            role[r] = SEARCH
+            mem.goal[r] = slots.pos[s]
+            mem.has_goal[r] = True
             got = mem.slot[rows] >= 0
             rows, d_busy = rows[~got], d_busy[~got]
             lm = np.flatnonzero(obs.alive & (role == LANDMARK))

@@ -23,24 +23,21 @@ class CoverageGrid:
         self.radius, self.cell = radius, cell
         self.nx, self.ny = max(1, round(2 * hw / cell)), max(1, round(2 * hh / cell))
         self.seen = np.zeros(self.ny * self.nx, dtype=bool)
-        r = math.ceil(radius / cell) + 1
+        r = math.ceil(radius / cell)
         dx, dy = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1))
-        self._dx, self._dy = dx.ravel(), dy.ravel()
+        disc = (dx * cell) ** 2 + (dy * cell) ** 2 <= radius**2  # cells whose centre is within R_s of the robot's
+        self._dx, self._dy = dx[disc], dy[disc]
         self._sx, self._sy = self.nx / (2 * hw), self.ny / (2 * hh)
 
     def add(self, pos: np.ndarray) -> None:
+        """Stamp the disc round each robot's cell (exact to half a cell at the disc's edge)."""
         if len(pos) == 0:
             return
         hw, hh = self.half_size
-        ix0 = np.floor((pos[:, 0] + hw) * self._sx).astype(np.intp)
-        iy0 = np.floor((pos[:, 1] + hh) * self._sy).astype(np.intp)
-        ix = ix0[:, None] + self._dx[None, :]
-        iy = iy0[:, None] + self._dy[None, :]
-        cx = -hw + (ix + 0.5) / self._sx  # cell centres
-        cy = -hh + (iy + 0.5) / self._sy
-        inside = ((cx - pos[:, :1]) ** 2 + (cy - pos[:, 1:]) ** 2 <= self.radius**2)
-        inside &= (ix >= 0) & (ix < self.nx) & (iy >= 0) & (iy < self.ny)
-        self.seen[(iy * self.nx + ix)[inside]] = True
+        ix = np.floor((pos[:, 0] + hw) * self._sx).astype(np.intp)[:, None] + self._dx
+        iy = np.floor((pos[:, 1] + hh) * self._sy).astype(np.intp)[:, None] + self._dy
+        ok = (ix >= 0) & (ix < self.nx) & (iy >= 0) & (iy < self.ny)
+        self.seen[iy[ok] * self.nx + ix[ok]] = True
 
     @property
     def fraction(self) -> float:

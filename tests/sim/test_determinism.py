@@ -10,7 +10,8 @@ CASES = [("aggregation-strategy-1", 1500), ("aggregation-strategy-4", 1500), ("r
          ("bhd-robots-3", 600), ("deneubourg-sorting", 600), ("cachecons-types-2", 600),
          ("box-pushing-room-16x10", 600), ("cooperative-transport", 400), ("stick-pulling", 600),
          ("foraging-liu-s4", 600),
-         ("trophallaxis-cleaning", 400)]
+         ("trophallaxis-cleaning", 400),
+         ("homeostasis-worst-20", 1200), ("homeostasis-average-20", 600)]
 
 
 def _run(tmp_path, preset, steps, seed, tag):
