@@ -34,7 +34,10 @@ charging robot broadcasts "station busy" over the larger ``busy_range``.
 Signals are a vectorised distance check (radio through walls; the listeners
 are the few robots looking for a dock), not ``range_bearing.Messages``.
 A slot claimed by an approaching robot sends no direct signal; egoistic
-robots that hear the same free slot compete for it (one of them, at random, gets it).
+robots that hear the same free slot compete for it (one of them at random
+gets it, a critical one first). A slot with a dead robot on it or in front
+of it is blocked; a robot that has not docked ``approach_timeout`` after
+claiming a slot gives it up and waits again.
 
 Knowledge strategies (the global information is reduced step by step):
 
@@ -131,6 +134,8 @@ class EnergyHomeostasisParams(BehaviourParams):
         "Reach of a free slot's direct signal (m)"))] = 0.2
     busy_range: Annotated[float, Field(gt=0, le=10, description=(
         "Reach of a charging robot's 'station busy' broadcast (m, larger than the direct signal)"))] = 0.5
+    approach_timeout: Annotated[float, Field(gt=0, le=1e5, description=(
+        "A robot that has not docked this long after claiming a slot gives it up and waits (s)"))] = 30.0
     capture: Annotated[float, Field(gt=0, le=1, description=(
         "A robot this close to its slot's centre docks (m)"))] = 0.012
     work_clearance: Annotated[float, Field(ge=0, le=10, description=(
@@ -177,6 +182,7 @@ class EnergyHomeostasisMemory(BehaviourMemory):
     prio_work: np.ndarray  # (N,) prioWorkTask
     prio_search: np.ndarray  # (N,) prioSearchTask
     slot: np.ndarray  # (N,) slot claimed (approaching or charging), -1 none
+    claim_time: np.ndarray  # (N,) s since the slot was claimed, while approaching
     goal: np.ndarray  # (N, 2) where a searching robot drives (world frame)
     has_goal: np.ndarray  # (N,) bool: it knows where to drive
     dead: np.ndarray  # (N,) bool: died of exhaustion
@@ -215,7 +221,8 @@ class EnergyHomeostasis(BaseBehaviour):
             role=np.full(n, WORK, dtype=np.int64),
             energy=rng.uniform(params.E_init_low, params.E_init_high, n),
             t_role=np.zeros((n, 4)), prio_work=np.zeros(n), prio_search=np.zeros(n),
-            slot=np.full(n, -1, dtype=np.int64), goal=np.zeros((n, 2)), has_goal=np.zeros(n, dtype=bool),
+            slot=np.full(n, -1, dtype=np.int64), claim_time=np.zeros(n), goal=np.zeros((n, 2)),
+            has_goal=np.zeros(n, dtype=bool),
             dead=np.zeros(n, dtype=bool), turn_left=np.zeros(n, dtype=np.int64), turn_dir=np.ones(n),
             avoiding=np.zeros(n, dtype=bool))
 
@@ -298,8 +305,14 @@ class EnergyHomeostasis(BaseBehaviour):
         mem.prio_work[fed] = np.minimum(p.prio_work_max, mem.prio_work[fed] + p.prio_work_rate * dt)
         wants = hungry & (mem.prio_search > mem.prio_work)
         critical = work & (e <= p.th_crit)
-        # slots: charging or claimed by a robot on its way
-        taken = np.zeros(slots.count, dtype=bool)
+        # slots: charging or claimed by a robot on its way, or blocked by a dead robot in front
+        blocked = self._blocked(obs, mem, p, slots)
+        mem.claim_time[mem.slot < 0] = 0.0
+        approaching = live & (role == SEARCH) & (mem.slot >= 0)
+        mem.claim_time[approaching] += dt
+        give_up = approaching & (blocked[np.maximum(mem.slot, 0)] | (mem.claim_time > p.approach_timeout))
+        role[give_up], mem.slot[give_up], mem.claim_time[give_up] = WAIT, -1, 0.0
+        taken = blocked.copy()
         holders = live & (mem.slot >= 0)
         taken[mem.slot[holders]] = True
         looking = live & ((role == SEARCH) | (role == WAIT)) & (mem.slot < 0)
@@ -323,6 +336,8 @@ class EnergyHomeostasis(BaseBehaviour):
             # each free slot goes to one of the robots that hear it, at random: they compete for it
             # (the nearest winning every time starves a robot jammed second in line)
             order = rng.permutation(hear)
+            crit = e[rows[order]] <= p.th_crit  # a critical robot presses hardest: it goes first
+            order = order[np.argsort(~crit, kind="stable")]
             _, first = np.unique(k[order], return_index=True)
             win = order[first]
             r, s = rows[win], free[k[win]]
@@ -363,6 +378,20 @@ class EnergyHomeostasis(BaseBehaviour):
             docked = ar[d <= p.capture]
             role[docked] = CHARGE
             mem.prio_work[docked] = 0.0
+
+    @staticmethod
+    def _blocked(obs: Observation, mem: EnergyHomeostasisMemory, p: EnergyHomeostasisParams,
+                 slots: Slots) -> np.ndarray:
+        """Slots with a dead robot on them or on the straight stretch in front of them: nobody can dock."""
+        out = np.zeros(slots.count, dtype=bool)
+        dead = obs.pos[mem.dead]
+        if len(dead) == 0 or slots.count == 0:
+            return out
+        a = slots.pos
+        ab = 0.5 * p.wait_offset * slots.inward
+        t = np.clip(((dead[:, None, :] - a[None]) * ab[None]).sum(axis=2) / (ab**2).sum(axis=1)[None], 0.0, 1.0)
+        gap = ((dead[:, None, :] - (a[None] + t[..., None] * ab[None])) ** 2).sum(axis=2)
+        return (gap < (2 * obs.model.radius) ** 2).any(axis=0)
 
     @staticmethod
     def _assign(obs: Observation, mem: EnergyHomeostasisMemory, p: EnergyHomeostasisParams, slots: Slots,

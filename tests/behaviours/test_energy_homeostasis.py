@@ -202,3 +202,27 @@ def test_coverage_grid_marks_the_sensing_disc_and_eq_12_17_gives_the_chapters_ti
     assert kinetic_cover_time(2, 0.30, 0.15, 1.61) == pytest.approx(63.0, abs=0.1)
     assert kinetic_cover_time(13, 0.30, 0.15, 1.61) == pytest.approx(9.69, abs=0.05)
     assert kinetic_coverage(2, 30.0, 0.30, 0.15, 1.61) < kinetic_coverage(13, 30.0, 0.30, 0.15, 1.61)
+
+
+def test_a_dead_robot_in_front_of_a_slot_blocks_it_and_a_stuck_approach_gives_up():
+    slots = dock_slots([DOCK]).pos
+    front = tuple(slots[4] + [0.04, 0.0])  # on the straight stretch in front of slot 4
+    sim = _sim([(0.2, 0.3), front, *map(tuple, slots[:4])], energy=175.0)
+    mem = sim.mem
+    mem.role[2:], mem.slot[2:], mem.slot[:2] = CHARGE, [0, 1, 2, 3], -1
+    mem.energy[1] = 120.1  # dies in the first steps, in front of slot 4
+    mem.energy[0], mem.prio_search[0], mem.prio_work[0] = 165.0, 1.0, 0.6
+    sim.run(10)
+    assert mem.dead[1] and mem.role[0] == WORK and mem.slot[0] == -1  # the only free slot is blocked
+    sim = _sim([(0.2, 0.3), *map(tuple, slots[:4])], energy=175.0, approach_timeout=2.0)
+    mem = sim.mem
+    mem.role[1:], mem.slot[1:], mem.slot[0] = CHARGE, [0, 1, 2, 3], -1
+    mem.energy[0], mem.prio_search[0], mem.prio_work[0] = 165.0, 1.0, 0.6
+    sim.step()
+    assert mem.role[0] == SEARCH and mem.slot[0] == 4
+    held = []
+    for _ in range(int(2.0 / sim.dt) + 5):  # 0.86 m away at 30 cm/s: not there in 2 s
+        sim.step()
+        held.append(float(mem.claim_time[0]))
+    # it gives the slot up after 2 s (and, the hungriest, is given it again at once: the clock restarts)
+    assert max(held) <= 2.0 + 1e-9 and held[-1] < 0.3 and mem.role[0] == SEARCH
