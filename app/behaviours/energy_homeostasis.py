@@ -115,11 +115,11 @@ class EnergyHomeostasisParams(BehaviourParams):
     E_init_high: Annotated[float, Field(ge=0, le=1000, description="Initial energy, upper end (units)")] = 181.0
     # rates
     drain_rate: Annotated[float, Field(ge=0, le=100, description=(
-        "Energy spent per second working or searching (units/s)"))] = 0.25
+        "Energy spent per second working or searching (units/s)"))] = 0.5
     wait_drain: Annotated[float, Field(ge=0, le=1, description=(
         "Energy spent waiting, as a fraction of drain_rate (the m of eq. 12.12: the waiting robots crawl)"))] = 0.2
     charge_rate: Annotated[float, Field(ge=0, le=100, description=(
-        "Energy gained per second docked (units/s; Jasmine: equal to drain_rate)"))] = 0.25
+        "Energy gained per second docked (units/s; Jasmine: equal to drain_rate)"))] = 0.5
     # priorities
     prio_work_rate: Annotated[float, Field(ge=0, le=100, description=(
         "prioWorkTask rise per second while working above th_hungry (1/s)"))] = 0.05
@@ -310,7 +310,9 @@ class EnergyHomeostasis(BaseBehaviour):
         mem.claim_time[mem.slot < 0] = 0.0
         approaching = live & (role == SEARCH) & (mem.slot >= 0)
         mem.claim_time[approaching] += dt
-        give_up = approaching & (blocked[np.maximum(mem.slot, 0)] | (mem.claim_time > p.approach_timeout))
+        give_up = approaching & (mem.claim_time > p.approach_timeout)
+        if slots.count:
+            give_up |= approaching & blocked[np.maximum(mem.slot, 0)]
         role[give_up], mem.slot[give_up], mem.claim_time[give_up] = WAIT, -1, 0.0
         taken = blocked.copy()
         holders = live & (mem.slot >= 0)

@@ -2,8 +2,8 @@
 foraging) on the ``homeostasis-*`` presets.
 
 Table 12.2: the eight scenarios (140 x 115 cm, one dock of 5 slots), one
-seed each, 1000 s (20000 steps): the deaths of "best 20" come at 500-1000 s,
-once the start-up reserve above th_hungry is spent. The checks are the
+seed each, 500 s (10000 steps, the presets' length): the deaths of "best 20"
+come at 250-500 s, once the start-up reserve above th_hungry is spent. The checks are the
 table's orderings; the measured table is in the README beside the chapter's.
 
 Coverage (Sec. 12.6.2): 2 and 13 robots at 30 cm/s with a sensing radius of
@@ -24,7 +24,7 @@ pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("energy_homeostasis")]
 
 TABLE = ("best-10", "best-15", "best-20", "best-20-h165", "best-20-c150", "average-20", "worst-20", "not-knowing-20")
 TABLE_SEEDS = range(1)
-TABLE_STEPS = 20000  # 1000 s at dt 0.05
+TABLE_STEPS = 10000  # 500 s at dt 0.05
 COVER_SEEDS = range(2)
 COVER_STEPS = {2: 2400, 13: 600}  # 120 s and 30 s
 LEVEL = 0.9  # time to cover 90% of the arena (the last corners take long: robots avoid the walls)
