@@ -99,3 +99,15 @@ def test_13_robots_cover_the_arena_several_times_faster_than_2(runs, record_prop
     assert t2 / t13 >= 4.0
     assert t13 <= 15.0  # the chapter: about 10 s (eq. 12.17: 9.7 s)
     assert 30.0 <= t2 <= 90.0  # the chapter: about 1 min (eq. 12.17: 63 s)
+
+
+def test_collective_energy_settles_near_th_crit_whatever_th_hungry(runs):
+    e20, e165 = _final(runs, "best-20", "collective_energy"), _final(runs, "best-20-h165", "collective_energy")
+    assert abs(e20 - e165) < 3.0  # the chapter: both near 142
+    assert 140.0 <= e20 <= 150.0
+
+
+def test_social_strategies_keep_a_lower_collective_energy_than_egoistic_ones(runs):
+    social = max(_final(runs, k, "collective_energy") for k in ("best-20", "average-20"))
+    egoistic = min(_final(runs, k, "collective_energy") for k in ("worst-20", "not-knowing-20"))
+    assert social + 10.0 < egoistic  # the chapter: social near th_crit, egoistic near th_hungry
