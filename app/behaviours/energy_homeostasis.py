@@ -372,7 +372,8 @@ class EnergyHomeostasis(BaseBehaviour):
             d = np.sqrt((rel**2).sum(axis=1))
             depth = (rel * slots.inward[s]).sum(axis=1)
             lateral = np.abs(rel[:, 0] * slots.inward[s, 1] - rel[:, 1] * slots.inward[s, 0])
-            sig = d <= p.busy_range  # near the dock: along the lane, then straight in
+            # near the dock: along the lane, then straight in; "average" knows the slot only by its signal
+            sig = d <= (p.dock_signal_range if p.strategy == "average" else p.busy_range)
             ahead = (lateral < APPROACH_CORRIDOR) & (depth > -p.capture)
             mem.goal[ar[sig]] = np.where(ahead[sig, None], slots.pos[s[sig]],
                                          slots.pos[s[sig]] + 0.5 * p.wait_offset * slots.inward[s[sig]])
@@ -384,9 +385,10 @@ class EnergyHomeostasis(BaseBehaviour):
     @staticmethod
     def _blocked(obs: Observation, mem: EnergyHomeostasisMemory, p: EnergyHomeostasisParams,
                  slots: Slots) -> np.ndarray:
-        """Slots with a dead robot on them or on the straight stretch in front of them: nobody can dock."""
+        """Slots with a dead (or powered-down) robot on them or on the straight stretch in front of them:
+        nobody can dock."""
         out = np.zeros(slots.count, dtype=bool)
-        dead = obs.pos[mem.dead]
+        dead = obs.pos[~obs.alive | mem.dead]
         if len(dead) == 0 or slots.count == 0:
             return out
         a = slots.pos
