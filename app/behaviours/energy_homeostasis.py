@@ -69,6 +69,7 @@ sensing discs of radius ``sensing_radius`` (Sec. 12.6.2, compare eq. 12.17 in
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Annotated, Any, Literal
@@ -165,10 +166,12 @@ class EnergyHomeostasisParams(BehaviourParams):
 
     @model_validator(mode="after")
     def _order(self) -> EnergyHomeostasisParams:
-        if not self.th_dead < self.th_crit <= self.th_hungry <= self.th_satisfied <= self.th_recharged:
-            raise ValueError("need th_dead < th_crit <= th_hungry <= th_satisfied <= th_recharged")
-        if not self.th_dead < self.E_init_low <= self.E_init_high <= self.th_recharged:
-            raise ValueError("need th_dead < E_init_low <= E_init_high <= th_recharged")
+        for chain in (("th_dead", "th_crit", "th_hungry", "th_satisfied", "th_recharged"),
+                      ("th_dead", "E_init_low", "E_init_high", "th_recharged")):
+            for lo, hi in itertools.pairwise(chain):
+                a, b = getattr(self, lo), getattr(self, hi)
+                if a > b or (lo == "th_dead" and a == b):
+                    raise ValueError(f"{hi} ({b}) must be above {lo} ({a}): need {' <= '.join(chain)}")
         if self.busy_range <= self.dock_signal_range:
             raise ValueError("busy_range must exceed dock_signal_range (the two-line docking)")
         return self
