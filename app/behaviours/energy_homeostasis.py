@@ -171,7 +171,8 @@ class EnergyHomeostasisParams(BehaviourParams):
             for lo, hi in itertools.pairwise(chain):
                 a, b = getattr(self, lo), getattr(self, hi)
                 if a > b or (lo == "th_dead" and a == b):
-                    raise ValueError(f"{hi} ({b}) must be above {lo} ({a}): need {' <= '.join(chain)}")
+                    rel = "above" if lo == "th_dead" else "at least"
+                    raise ValueError(f"{hi} ({b}) must be {rel} {lo} ({a}): need {' <= '.join(chain)}")
         if self.busy_range <= self.dock_signal_range:
             raise ValueError("busy_range must exceed dock_signal_range (the two-line docking)")
         return self

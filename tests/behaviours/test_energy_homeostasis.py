@@ -42,7 +42,7 @@ def _sim(positions, energy=None, headings=None, seed=0, **params) -> Simulation:
 
 
 def test_params_keep_the_thresholds_in_order_and_name_the_field():
-    with pytest.raises(ValidationError, match=r"th_hungry \(171.0\) must be above th_crit \(175.0\)"):
+    with pytest.raises(ValidationError, match=r"th_hungry \(171.0\) must be at least th_crit \(175.0\)"):
         EnergyHomeostasisParams(th_crit=175.0)
     with pytest.raises(ValidationError, match="E_init_low"):
         EnergyHomeostasisParams(E_init_low=110.0)
