@@ -1,4 +1,4 @@
-"""Command line: ``swarmlab presets``, ``swarmlab run`` and ``swarmlab serve``.
+"""Command line: ``swarmlab presets``, ``swarmlab run``, ``swarmlab sweep`` and ``swarmlab serve``.
 
 Errors in what the user typed (unknown preset, unknown parameter, bad value)
 print one line naming it and exit with code 2.
@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from app.presets import MAX_STEPS, PresetError, build_simulation, list_presets, load_preset
+from app.presets import MAX_STEPS, PresetError, build_simulation, format_validation_error, list_presets, load_preset
 
 EXIT_USAGE = 2
 
@@ -94,6 +94,83 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _parse_grid(items: Sequence[str]) -> dict[str, list[Any]]:
+    grid: dict[str, list[Any]] = {}
+    for item in items:
+        name, eq, values = item.partition("=")
+        if not eq or not name.strip() or not values.strip():
+            raise CliError(f"--grid expects name=v1,v2,..., got {item!r}")
+        grid[name.strip()] = [_parse_value(v.strip()) for v in values.split(",")]
+    return grid
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from pydantic import ValidationError
+
+    from app.live.errors import LabError
+    from app.settings import Settings
+    from app.sweeps.backends import make_backend
+    from app.sweeps.inline import run_inline
+    from app.sweeps.results import runs_csv, series_csv, summary_csv
+    from app.sweeps.spec import SweepRequest, ready_sweeps, resolve
+
+    settings = Settings()
+    is_ready = args.name in ready_sweeps()
+    seeds: int | list[int] | None = None
+    if args.seeds is not None:
+        seeds = [int(s) for s in args.seeds.split(",")] if "," in args.seeds else int(args.seeds)
+    try:
+        request = SweepRequest(sweep=args.name if is_ready else None, preset=None if is_ready else args.name,
+                               grid=_parse_grid(args.grid) or None, seeds=seeds, steps=args.steps,
+                               metrics_every=args.metrics_every)
+        spec = resolve(request, settings)
+    except ValidationError as e:
+        raise CliError(format_validation_error(e)) from None
+    except LabError as e:
+        raise CliError(e.message) from None
+    backend_name = args.backend or settings.sweep_backend
+    try:
+        backend = make_backend(backend_name, workers=args.workers or settings.sweep_workers,
+                               scheduler=args.scheduler or settings.dask_scheduler, retries=settings.sweep_retries)
+    except ValueError as e:
+        raise CliError(str(e)) from None
+    grid_desc = " x ".join(f"{k}[{len(v)}]" for k, v in spec.grid.items()) or "no grid"
+    print(f"sweep {spec.sweep or spec.preset}: {grid_desc} x {len(spec.seeds)} seeds = {spec.total} runs of "
+          f"{spec.steps} steps on {backend_name}", file=sys.stderr)
+    t0 = time.perf_counter()
+    if args.quiet:
+        runs = run_inline(spec, backend)
+    else:
+        from tqdm import tqdm
+
+        with tqdm(total=spec.total, unit="run", file=sys.stderr, mininterval=0.5) as bar:
+            runs = run_inline(spec, backend, bar)
+    wall = time.perf_counter() - t0
+    grid = list(spec.grid)
+    Path(args.out).write_text(runs_csv(grid, runs))
+    if args.series_out:
+        Path(args.series_out).write_text(series_csv(grid, runs))
+    if args.summary_out:
+        Path(args.summary_out).write_text(summary_csv(grid, runs))
+    if args.plot:
+        from app.sweeps.plot import PlotError, box_plot
+
+        try:
+            png = box_plot(spec.grid, runs, args.metric or spec.plot.get("metric") or next(iter(runs[0]["final"])),
+                           args.param or spec.plot.get("param") or grid[0],
+                           args.group or (spec.plot.get("group") if not args.param else None),
+                           title=spec.sweep or spec.preset)
+        except (PlotError, IndexError, StopIteration) as e:
+            raise CliError(f"--plot: {e}") from None
+        Path(args.plot).write_bytes(png)
+    done = sum(r["state"] == "done" for r in runs)
+    failed = [r for r in runs if r["state"] == "failed"]
+    print(f"{done} runs done, {len(failed)} failed, {wall:.1f} s wall; results in {args.out}")
+    for r in failed[:5]:
+        print(f"  run {r['index']} {r['values']} seed {r['seed']} failed: {r['error']}", file=sys.stderr)
+    return 1 if failed else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="swarmlab", description="Swarm Lab: swarm robotics experiments")
     sub = p.add_subparsers(dest="command", required=True)
@@ -110,6 +187,25 @@ def build_parser() -> argparse.ArgumentParser:
     rn.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     rn.add_argument("--quiet", action="store_true", help="no progress bar")
     rn.set_defaults(func=cmd_run)
+    sw = sub.add_parser("sweep", help="run a preset over a grid of parameters and seeds, write one CSV row per run")
+    sw.add_argument("name", metavar="PRESET", help="a preset, or a ready sweep in sweeps/ (aggregation-systematic)")
+    sw.add_argument("--grid", action="append", default=[], metavar="NAME=V1,V2,...",
+                    help="values of a Params field or a world field (robots, arena_size, arena_width, arena_height)")
+    sw.add_argument("--seeds", help="a count N (seeds 0..N-1) or a list a,b,c (default: the preset's seed)")
+    sw.add_argument("--steps", type=int, help="steps of every run (default: the preset's)")
+    sw.add_argument("--metrics-every", type=int, help="metric sampling interval in steps (default: the preset's)")
+    sw.add_argument("--workers", type=int, help="local pool processes (default: one per core)")
+    sw.add_argument("--backend", choices=["local", "dask"], help="default: SWARMLAB_SWEEP_BACKEND or local")
+    sw.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (dask backend)")
+    sw.add_argument("--out", default="sweep-results.csv", help="one row per run (default sweep-results.csv)")
+    sw.add_argument("--series-out", help="also write the long-format metric time series here")
+    sw.add_argument("--summary-out", help="also write median and quartiles per grid point here")
+    sw.add_argument("--plot", help="also write a box plot PNG here")
+    sw.add_argument("--metric", help="the plot's metric")
+    sw.add_argument("--param", help="the plot's x-axis grid parameter")
+    sw.add_argument("--group", help="the plot's panel grid parameter")
+    sw.add_argument("--quiet", action="store_true", help="no progress bar")
+    sw.set_defaults(func=cmd_sweep)
     sv = sub.add_parser("serve", help="start the REST API and the browser viewer")
     sv.add_argument("--host", help="address to listen on (default 127.0.0.1; 0.0.0.0 for a classroom network)")
     sv.add_argument("--api-port", type=int, help="port of the API and the viewer pages (default 8000)")

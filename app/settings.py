@@ -1,9 +1,10 @@
-"""Every limit and default of the live lab, read from environment variables
+"""Every limit and default of the live lab and of batch sweeps, read from environment variables
 (``SWARMLAB_<NAME>``), in one object. The README's Limits table lists them."""
 
 from __future__ import annotations
 
-from typing import Annotated
+from pathlib import Path
+from typing import Annotated, Literal
 
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -28,3 +29,13 @@ class Settings(BaseSettings):
     frame_rate: Annotated[float, Field(gt=0, le=60, description="viewer updates per second, at most")] = 30.0
     stream_budget: Annotated[int, Field(ge=10_000, description="bytes per second per browser, at most")] = 1_000_000
     default_preset: Annotated[str | None, Field(description="a session created at start-up")] = None
+
+    # batch sweeps (app/sweeps): where their store lives, where runs go, and their limits
+    data_dir: Annotated[Path, Field(description="directory of the sweep store (sweeps.sqlite)")] = Path("data")
+    sweep_backend: Annotated[Literal["local", "dask"], Field(description="where sweep runs go")] = "local"
+    dask_scheduler: Annotated[str | None, Field(description="Dask scheduler address for the dask backend")] = None
+    sweep_workers: Annotated[int, Field(ge=0, le=1024, description="local pool processes (0: one per core)")] = 0
+    max_runs_per_sweep: Annotated[int, Field(ge=1, description="runs (grid points x seeds) in one sweep")] = 5000
+    max_steps_per_run: Annotated[int, Field(ge=1, description="steps of one sweep run")] = 1_000_000
+    max_sweeps_running: Annotated[int, Field(ge=1, le=64, description="sweeps queued or running at once")] = 2
+    sweep_retries: Annotated[int, Field(ge=0, le=20, description="re-runs of a run whose worker died")] = 2

@@ -12,12 +12,13 @@ from fastapi.responses import JSONResponse
 
 import app as app_pkg
 from app.api.deps import Manager
-from app.api.routers import behaviours, presets, sessions
+from app.api.routers import behaviours, presets, sessions, sweeps
 from app.api.schemas import Health
 from app.api.viewer_relay import Hub, viewer_router
 from app.live.errors import Invalid, LabError
 from app.live.manager import SessionManager
 from app.settings import Settings
+from app.sweeps.manager import SweepManager
 
 
 def lab_error_response(_: Request, exc: Exception) -> JSONResponse:
@@ -31,19 +32,23 @@ def lab_error_response(_: Request, exc: Exception) -> JSONResponse:
 
 
 def create_app(settings: Settings | None = None, manager: SessionManager | None = None,
-               viewer_hub: Hub | None = None) -> FastAPI:
+               viewer_hub: Hub | None = None, sweep_manager: SweepManager | None = None) -> FastAPI:
     settings = settings or Settings()
     manager = manager or SessionManager(settings)
+    sweep_manager = sweep_manager or SweepManager(settings)
 
     @asynccontextmanager
     async def lifespan(_: FastAPI) -> AsyncIterator[None]:
+        sweep_manager.start()  # resume sweeps a stopped server left unfinished
         yield
+        sweep_manager.close()
         manager.close()
 
     api = FastAPI(title="Swarm Lab", version=app_pkg.__version__, lifespan=lifespan,
-                  description="Live swarm-robotics simulations: sessions, presets, behaviours, metrics.")
+                  description="Live swarm-robotics simulations: sessions, presets, behaviours, metrics; batch sweeps.")
     api.state.settings = settings
     api.state.manager = manager
+    api.state.sweeps = sweep_manager
     api.add_exception_handler(LabError, lab_error_response)
 
     v1 = APIRouter(prefix="/api/v1")
@@ -55,6 +60,7 @@ def create_app(settings: Settings | None = None, manager: SessionManager | None 
     v1.include_router(behaviours.router)
     v1.include_router(presets.router)
     v1.include_router(sessions.router)
+    v1.include_router(sweeps.router)
     api.include_router(v1)
 
     @api.get("/healthz", response_model=Health, include_in_schema=False)

@@ -158,3 +158,23 @@ class FieldPublic(BaseModel):
     ny: int
     extent: tuple[float, float, float, float] = Field(description="xmin, xmax, ymin, ymax (m)")
     values: list[list[float]] = Field(description="values[iy][ix], row 0 at ymin")
+
+
+class SweepPublic(BaseModel):
+    id: str
+    state: Literal["running", "done", "cancelled", "error"]
+    error: str | None
+    backend: str
+    preset: str
+    sweep: str | None = Field(description="the ready sweep it came from, if any")
+    grid: dict[str, list[Any]]
+    seeds: list[int]
+    steps: int
+    metrics_every: int
+    runs_total: int
+    runs_done: int
+    runs_failed: int = Field(description="runs that raised, or whose worker died more than sweep_retries times")
+    runs_pending: int
+    created: float = Field(description="Unix time")
+    elapsed_s: float
+    eta_s: float | None = Field(description="estimated seconds left, from this server's rate so far")
