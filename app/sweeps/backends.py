@@ -14,6 +14,7 @@ import multiprocessing as mp
 import os
 import signal
 import threading
+import time
 import uuid
 from collections import deque
 from collections.abc import Callable, Iterable
@@ -130,15 +131,23 @@ class LocalBackend:
                     return False
                 if pool is None:
                     pool = self._new_pool()
+                pool_broke = False
                 while todo and len(inflight) < 2 * self.workers:
                     task = todo.popleft()
+                    try:
+                        fut = pool.submit(_call, self.fn, task)
+                    except BrokenProcessPool:  # broke since the last wait
+                        todo.appendleft(task)
+                        pool_broke = True
+                        break
                     events.dispatched(task)
-                    inflight[pool.submit(_call, self.fn, task)] = task
+                    inflight[fut] = task
                 self._procs.update(getattr(pool, "_processes", None) or {})
-                done, _ = wait(list(inflight), timeout=0.25, return_when=FIRST_COMPLETED)
+                done, _ = wait(list(inflight), timeout=None if pool_broke else 0.25, return_when=FIRST_COMPLETED)
                 self._drain()
                 broken: list[RunTask] = []
-                if any(isinstance(f.exception(), BrokenProcessPool) for f in done):
+                if pool_broke or any(isinstance(f.exception(), BrokenProcessPool) for f in done):
+                    pool_broke = True
                     done, _ = wait(list(inflight))  # the rest fail at once too
                 for fut in done:
                     task = inflight.pop(fut)
@@ -149,7 +158,7 @@ class LocalBackend:
                         broken.append(task)
                     else:
                         events.failed(task, _error(exc), attempts[task.index])
-                if broken:
+                if pool_broke:
                     culprits, why = self._culprits(broken)
                     pool.shutdown(wait=True)
                     pool = None
@@ -182,33 +191,35 @@ class DaskBackend:
         self.timeout = timeout
 
     def run(self, tasks: Iterable[RunTask], events: Events, stop: threading.Event) -> bool:
-        from distributed import Client
-        from distributed import wait as dask_wait
+        from distributed import Client, as_completed
         from distributed.scheduler import KilledWorker
 
         tag = uuid.uuid4().hex[:8]
         with Client(self.address, timeout=self.timeout, set_as_default=False) as client:
             attempts: dict[int, int] = {}
-            futs: dict[Any, RunTask] = {}
+            futs: dict[str, tuple[Any, RunTask]] = {}
+            pending = as_completed(loop=client.loop)
 
             def submit(task: RunTask) -> None:
                 events.dispatched(task)
                 key = f"swarmlab-{task.sweep_id}-{task.index}-{attempts[task.index]}-{tag}"
-                futs[client.submit(self.fn, task, key=key, pure=False, retries=0)] = task
+                fut = client.submit(self.fn, task, key=key, pure=False, retries=0)
+                futs[fut.key] = (fut, task)
+                pending.add(fut)
 
             for task in tasks:
                 attempts[task.index] = task.attempts
                 submit(task)
-            while futs:
+            while not pending.is_empty():
                 if stop.is_set():
-                    client.cancel(list(futs))
+                    pending.clear()
+                    client.cancel([f for f, _ in futs.values()])
                     return False
-                try:
-                    done = dask_wait(list(futs), timeout=0.5, return_when="FIRST_COMPLETED").done
-                except TimeoutError:
+                if not pending.has_ready():
+                    time.sleep(0.05)
                     continue
-                for fut in done:
-                    task = futs.pop(fut)
+                for fut in pending.next_batch(block=False):
+                    _, task = futs.pop(fut.key)
                     if fut.status == "finished":
                         events.done(task, fut.result())
                         continue

@@ -189,7 +189,7 @@ def resolve(request: SweepRequest, settings: Settings) -> SweepSpec:
                      metrics_every=merged.metrics_every or preset.metrics_every, sweep=request.sweep, plot=plot)
     if spec.total > settings.max_runs_per_sweep:
         raise Invalid(f"{spec.total} runs (grid points x seeds) is above the limit max_runs_per_sweep="
-                      f"{settings.max_runs_per_sweep}", ("body", "grid"))
+                      f"{settings.max_runs_per_sweep}", ("body", "grid" if grid else "seeds"))
     # every grid point as a whole (cross-field rules of Params, world fields together)
     for point in spec.points:
         params = {k: v for k, v in point.items() if k not in WORLD_FIELDS}

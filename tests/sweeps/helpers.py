@@ -1,0 +1,68 @@
+"""Shared by the sweep tests: run functions that misbehave on purpose (they must
+be importable by name: pool workers come from a fork server), small sweeps,
+and a Dask cluster on loopback."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from app.sweeps.task import RunTask, run_task
+
+DASK = str(Path(sys.executable).with_name("dask"))
+
+
+def kills_its_worker_on_run_1(task: RunTask) -> dict[str, Any]:
+    """Run 1 takes its worker process down every time (like a crash in native code)."""
+    if task.index == 1:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return run_task(task)
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def wait_for(predicate, timeout: float = 30.0, every: float = 0.1) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        time.sleep(every)
+    return False
+
+
+class DaskCluster:
+    """A real ``dask scheduler`` and ``dask worker`` processes on loopback."""
+
+    def __init__(self, workers: int = 2) -> None:
+        self.port = free_port()
+        self.address = f"tcp://127.0.0.1:{self.port}"
+        quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+        self.scheduler = subprocess.Popen([DASK, "scheduler", "--host", "127.0.0.1", "--port", str(self.port),
+                                           "--dashboard-address", ":0"], **quiet)
+        self.workers = [subprocess.Popen([DASK, "worker", self.address, "--nworkers", "1", "--nthreads", "1",
+                                          "--host", "127.0.0.1", "--dashboard-address", ":0",
+                                          "--name", f"w{i}"], **quiet)
+                        for i in range(workers)]
+        from distributed import Client
+
+        with Client(self.address, timeout=60, set_as_default=False) as c:
+            c.wait_for_workers(workers, timeout=60)
+
+    def close(self) -> None:
+        for p in [*self.workers, self.scheduler]:
+            p.terminate()
+        for p in [*self.workers, self.scheduler]:
+            try:
+                p.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                p.kill()
