@@ -1,4 +1,5 @@
-# Swarm Lab: the REST API (8000) and the viewer (8080, also relayed on 8000).
+# Swarm Lab: the REST API (8000) and the viewer (8080, also relayed on 8000); also the image of the
+# Dask scheduler and workers in docker-compose.yml (`dask` is in the same venv).
 # The same steps as `make run`: a venv, the project installed into it, `swarmlab serve`.
 FROM python:3.11-slim
 
@@ -7,14 +8,16 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     PIP_NO_CACHE_DIR=1 \
     SWARMLAB_HOST=0.0.0.0 \
     SWARMLAB_API_PORT=8000 \
-    SWARMLAB_VIEWER_PORT=8080
+    SWARMLAB_VIEWER_PORT=8080 \
+    SWARMLAB_DATA_DIR=/srv/swarmlab/data
 
 RUN useradd --create-home --uid 10001 lab
 WORKDIR /srv/swarmlab
 COPY pyproject.toml README.md ./
 COPY app ./app
 COPY presets ./presets
-RUN python -m venv .venv && .venv/bin/pip install --quiet -e . && chown -R lab:lab /srv/swarmlab
+COPY sweeps ./sweeps
+RUN python -m venv .venv && .venv/bin/pip install --quiet -e . && mkdir -p data && chown -R lab:lab /srv/swarmlab
 
 USER lab
 EXPOSE 8000 8080

@@ -48,3 +48,13 @@ def test_dockerfile_installs_like_make_does():
 def test_compose_publishes_both_ports():
     text = (ROOT / "docker-compose.yml").read_text()
     assert '"8000:8000"' in text and '"8080:8080"' in text and "build: ." in text
+
+
+def test_compose_has_a_dask_scheduler_and_workers_from_the_same_image_and_the_lab_uses_them():
+    text = (ROOT / "docker-compose.yml").read_text()
+    assert text.count("image: swarmlab:latest") == 3
+    assert '/bin/dask", "scheduler"' in text and '/bin/dask", "worker", "tcp://scheduler:8786"' in text
+    assert 'SWARMLAB_SWEEP_BACKEND: "dask"' in text and 'SWARMLAB_DASK_SCHEDULER: "tcp://scheduler:8786"' in text
+    assert "swarmlab-data:/srv/swarmlab/data" in text
+    copies = " ".join(r for w, r in _instructions() if w == "COPY")
+    assert "sweeps" in copies  # the ready sweeps ship in the image
