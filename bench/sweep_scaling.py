@@ -22,6 +22,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 from app.settings import Settings
 from app.sweeps.backends import Backend, DaskBackend, LocalBackend
@@ -37,7 +38,7 @@ class _Count:
     def dispatched(self, task: RunTask) -> None:
         pass
 
-    def done(self, task: RunTask, result: dict) -> None:  # type: ignore[type-arg]
+    def done(self, task: RunTask, result: dict[str, Any]) -> None:
         self.n_done += 1
 
     def retry(self, task: RunTask, error: str) -> None:
@@ -60,7 +61,7 @@ def sweep(preset: str, runs: int, steps: int) -> SweepSpec:
     return resolve(SweepRequest(preset=preset, seeds=runs, steps=steps), Settings())
 
 
-def start_cluster(workers: int) -> tuple[str, list[subprocess.Popen]]:  # type: ignore[type-arg]
+def start_cluster(workers: int) -> tuple[str, list[subprocess.Popen[bytes]]]:
     dask = shutil.which("dask", path=str(Path(sys.executable).parent))
     assert dask, "the dask CLI is not installed"
     with socket.socket() as s:
