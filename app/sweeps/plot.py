@@ -1,6 +1,6 @@
 """Box plots of a final metric over one grid parameter, one box per value (as
 the aggregation thesis draws its Figs 5.4-5.5); with ``group``, one panel per
-value of a second parameter (Fig. 5.3's pairs). Agg backend: no display."""
+value of a second parameter (Fig. 5.3's pairs), three panels a row. Agg backend: no display."""
 
 from __future__ import annotations
 
@@ -30,9 +30,13 @@ def box_plot(grid: dict[str, list[Any]], runs: list[dict[str, Any]], metric: str
     if done and metric not in known:
         raise PlotError(f"metric: {metric!r} is not a metric of these runs ({', '.join(sorted(known))})", "metric")
     panels = grid[group] if group is not None else [None]
-    fig, axes = plt.subplots(1, len(panels), figsize=(max(5.0, 3.2 * len(panels)), 4.2), squeeze=False,
+    ncols = min(3, len(panels))
+    nrows = -(-len(panels) // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(max(5.0, 4.2 * ncols), 3.6 * nrows + 0.6), squeeze=False,
                              sharey=True)
-    for ax, gv in zip(axes[0], panels, strict=True):
+    for ax in axes.flat[len(panels):]:
+        ax.set_visible(False)
+    for ax, gv in zip(axes.flat, panels, strict=False):
         data = [[float(r["final"][metric]) for r in done
                  if r["values"][param] == v and (group is None or r["values"][group] == gv)]
                 for v in grid[param]]
@@ -42,7 +46,8 @@ def box_plot(grid: dict[str, list[Any]], runs: list[dict[str, Any]], metric: str
         if group is not None:
             ax.set_title(f"{group} = {gv}", fontsize=9)
         ax.grid(axis="y", alpha=0.3)
-    axes[0][0].set_ylabel(metric)
+    for row in axes:
+        row[0].set_ylabel(metric)
     n = len(done)
     fig.suptitle(f"{title}  ({n} runs)" if title else f"{metric} over {param} ({n} runs)", fontsize=10)
     fig.tight_layout()

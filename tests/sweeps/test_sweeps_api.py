@@ -130,4 +130,4 @@ def test_the_thesis_systematic_study_by_name_tiny(client):
     from PIL import Image
 
     img = Image.open(io.BytesIO(png.content))
-    assert img.width > 6 * 250  # six panels
+    assert img.width >= 1200 and img.height >= 700  # six panels, three a row
