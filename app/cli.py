@@ -128,7 +128,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise CliError(format_validation_error(e)) from None
     except LabError as e:
         raise CliError(e.message) from None
-    backend_name = args.backend or settings.sweep_backend
+    backend_name = args.backend or ("dask" if args.scheduler else settings.backend)
     try:
         backend = make_backend(backend_name, workers=args.workers or settings.sweep_workers,
                                scheduler=args.scheduler or settings.dask_scheduler, retries=settings.sweep_retries)
@@ -195,7 +195,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--steps", type=int, help="steps of every run (default: the preset's)")
     sw.add_argument("--metrics-every", type=int, help="metric sampling interval in steps (default: the preset's)")
     sw.add_argument("--workers", type=int, help="local pool processes (default: one per core)")
-    sw.add_argument("--backend", choices=["local", "dask"], help="default: SWARMLAB_SWEEP_BACKEND or local")
+    sw.add_argument("--backend", choices=["local", "dask"], help="default: dask if a scheduler is given, else local")
     sw.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (dask backend)")
     sw.add_argument("--out", default="sweep-results.csv", help="one row per run (default sweep-results.csv)")
     sw.add_argument("--series-out", help="also write the long-format metric time series here")

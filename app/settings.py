@@ -32,10 +32,18 @@ class Settings(BaseSettings):
 
     # batch sweeps (app/sweeps): where their store lives, where runs go, and their limits
     data_dir: Annotated[Path, Field(description="directory of the sweep store (sweeps.sqlite)")] = Path("data")
-    sweep_backend: Annotated[Literal["local", "dask"], Field(description="where sweep runs go")] = "local"
+    sweep_backend: Annotated[Literal["local", "dask"] | None, Field(
+        description="where sweep runs go (default: dask when dask_scheduler is set, else local)")] = None
     dask_scheduler: Annotated[str | None, Field(description="Dask scheduler address for the dask backend")] = None
     sweep_workers: Annotated[int, Field(ge=0, le=1024, description="local pool processes (0: one per core)")] = 0
     max_runs_per_sweep: Annotated[int, Field(ge=1, description="runs (grid points x seeds) in one sweep")] = 5000
     max_steps_per_run: Annotated[int, Field(ge=1, description="steps of one sweep run")] = 1_000_000
     max_sweeps_running: Annotated[int, Field(ge=1, le=64, description="sweeps queued or running at once")] = 2
     sweep_retries: Annotated[int, Field(ge=0, le=20, description="re-runs of a run whose worker died")] = 2
+
+    @property
+    def backend(self) -> Literal["local", "dask"]:
+        """The sweep backend in force: a scheduler address alone chooses Dask."""
+        if self.sweep_backend is not None:
+            return self.sweep_backend
+        return "dask" if self.dask_scheduler else "local"

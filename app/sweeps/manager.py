@@ -75,7 +75,7 @@ class SweepManager:
 
     def backend(self) -> Backend:
         s = self.settings
-        return make_backend(s.sweep_backend, workers=s.sweep_workers, scheduler=s.dask_scheduler,
+        return make_backend(s.backend, workers=s.sweep_workers, scheduler=s.dask_scheduler,
                             retries=s.sweep_retries, fn=self.fn)
 
     # -- life -----------------------------------------------------------
@@ -112,7 +112,7 @@ class SweepManager:
             sid = secrets.token_hex(4)
             while self.store.exists(sid):
                 sid = secrets.token_hex(4)
-            self.store.create(sid, spec, self.settings.sweep_backend)
+            self.store.create(sid, spec, self.settings.backend)
             self._launch_locked(sid)
         return sid
 

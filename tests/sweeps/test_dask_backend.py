@@ -59,7 +59,7 @@ def test_a_run_gives_the_same_metrics_in_a_live_session_the_local_pool_and_dask(
 
 
 def test_a_sweep_over_rest_runs_on_the_dask_cluster(cluster, tmp_path):
-    settings = Settings(viewer=False, data_dir=tmp_path, sweep_backend="dask", dask_scheduler=cluster.address)
+    settings = Settings(viewer=False, data_dir=tmp_path, dask_scheduler=cluster.address)  # the address chooses Dask
     with TestClient(create_app(settings)) as c:
         r = c.post("/api/v1/sweeps", json={"preset": "random-walk", "grid": {"robots": [8, 16]}, "seeds": 2,
                                            "steps": 300})
