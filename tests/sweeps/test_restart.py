@@ -50,7 +50,7 @@ def test_a_killed_server_resumes_its_sweep_without_losing_or_repeating_a_run(tmp
     first = _serve(tmp_path, port)
     try:
         r = httpx.post(f"{api}/sweeps", json={"preset": "random-walk", "grid": {"robots": [10, 12]},
-                                              "seeds": RUNS // 2, "steps": 2500}, timeout=10)
+                                              "seeds": RUNS // 2, "steps": 1500}, timeout=10)
         assert r.status_code == 202, r.text
         sid = r.json()["id"]
         assert wait_for(lambda: httpx.get(f"{api}/sweeps/{sid}").json()["runs_done"] >= 3, 60, 0.05)
