@@ -153,13 +153,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.summary_out:
         Path(args.summary_out).write_text(summary_csv(grid, runs))
     if args.plot:
-        from app.sweeps.plot import PlotError, box_plot
+        from app.sweeps.plot import PlotError, plot
 
         try:
-            png = box_plot(spec.grid, runs, args.metric or spec.plot.get("metric") or next(iter(runs[0]["final"])),
-                           args.param or spec.plot.get("param") or grid[0],
-                           args.group or (spec.plot.get("group") if not args.param else None),
-                           title=spec.sweep or spec.preset)
+            png = plot(spec.grid, runs, args.metric or spec.plot.get("metric") or next(iter(runs[0]["final"])),
+                       args.param or spec.plot.get("param") or grid[0],
+                       args.group or (spec.plot.get("group") if not args.param else None),
+                       title=spec.sweep or spec.preset, kind=args.plot_kind)
         except (PlotError, IndexError, StopIteration) as e:
             raise CliError(f"--plot: {e}") from None
         Path(args.plot).write_bytes(png)
@@ -203,7 +203,9 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--plot", help="also write a box plot PNG here")
     sw.add_argument("--metric", help="the plot's metric")
     sw.add_argument("--param", help="the plot's x-axis grid parameter")
-    sw.add_argument("--group", help="the plot's panel grid parameter")
+    sw.add_argument("--group", help="the plot's panel (box) or line (median) grid parameter")
+    sw.add_argument("--plot-kind", choices=["box", "median"], default="box",
+                    help="box: quartiles, whiskers min/max; median: one line per --group value")
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
     sw.set_defaults(func=cmd_sweep)
     sv = sub.add_parser("serve", help="start the REST API and the browser viewer")

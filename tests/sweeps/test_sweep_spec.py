@@ -46,7 +46,7 @@ def test_the_thesis_systematic_study_is_a_ready_sweep():
     spec = resolve(SweepRequest(sweep="aggregation-systematic"), Settings())
     assert spec.preset.startswith("aggregation-") and spec.steps == 160000 and len(spec.seeds) == 50
     assert list(spec.grid) == ["p_leave", "p_return"] and len(spec.points) == 36
-    assert spec.plot == {"metric": "ecs_10cm", "param": "p_leave", "group": "p_return"}
+    assert spec.plot == {"metric": "ecs_10cm", "param": "p_return", "group": "p_leave"}  # as Figs 5.3-5.5
     quick = resolve(SweepRequest(sweep="aggregation-systematic", seeds=2, steps=300), Settings())
     assert quick.total == 72 and quick.steps == 300 and quick.grid == spec.grid
 

@@ -125,9 +125,12 @@ def test_the_thesis_systematic_study_by_name_tiny(client):
     # strategy 2's finding holds at any length: with p_leave = 0 the ECS does not depend on p_return
     frozen = {s["median"] for s in summary if float(s["p_leave"]) == 0}
     assert len(frozen) == 1
-    png = client.get(f"{API}/{sid}/plot.png")  # the file's default: ecs_10cm over p_leave, a panel per p_return
-    assert png.status_code == 200 and len(png.content) > 20000
     from PIL import Image
 
+    png = client.get(f"{API}/{sid}/plot.png")  # Fig. 5.4's shape: ecs_10cm over p_return, a panel per p_leave
+    assert png.status_code == 200 and len(png.content) > 20000
     img = Image.open(io.BytesIO(png.content))
     assert img.width >= 1200 and img.height >= 700  # six panels, three a row
+    fig53 = client.get(f"{API}/{sid}/plot.png", params={"kind": "median", "metric": "td_m"})  # Fig. 5.3b
+    assert fig53.status_code == 200 and Image.open(io.BytesIO(fig53.content)).width == 700
+    assert client.get(f"{API}/{sid}/plot.png", params={"kind": "pie"}).status_code == 422

@@ -10,7 +10,8 @@ from fastapi import APIRouter, Depends, Query, Request, Response, status
 from app.api.schemas import ErrorPublic, SweepPublic
 from app.live.errors import Invalid
 from app.sweeps.manager import SweepManager
-from app.sweeps.plot import PlotError, box_plot
+from app.sweeps.plot import PlotError
+from app.sweeps.plot import plot as draw
 from app.sweeps.results import runs_csv, series_csv, summary_csv
 from app.sweeps.spec import SweepRequest, ready_sweeps
 
@@ -73,8 +74,11 @@ def results(sweep_id: str, sweeps: Sweeps,
 def plot(sweep_id: str, sweeps: Sweeps,
          metric: Annotated[str | None, Query(description="a final metric (default: the ready sweep's)")] = None,
          param: Annotated[str | None, Query(description="grid parameter on the x axis (default: the first)")] = None,
-         group: Annotated[str | None, Query(description="another grid parameter: one panel per value")] = None
-         ) -> Response:
+         group: Annotated[str | None, Query(description="another grid parameter: a panel (box) or a line "
+                                                        "(median) per value")] = None,
+         kind: Annotated[Literal["box", "median"], Query(description="box: quartiles, whiskers min and max "
+                                                          "(Figs 5.4-5.5); median: one line per group value "
+                                                          "(Fig. 5.3)")] = "box") -> Response:
     spec = sweeps.spec(sweep_id)
     runs = sweeps.runs(sweep_id)
     metric = metric or spec.plot.get("metric") or next((m for r in runs for m in r["final"]), "robots_alive")
@@ -82,7 +86,8 @@ def plot(sweep_id: str, sweeps: Sweeps,
     if group is None and "group" in spec.plot and spec.plot["group"] != param:
         group = spec.plot["group"]
     try:
-        png = box_plot(spec.grid, runs, metric, param, group, title=f"sweep {sweep_id}: {spec.preset}")
+        png = draw(spec.grid, runs, metric, param, group, title=f"sweep {sweep_id}: {spec.sweep or spec.preset}",
+                   kind=kind)
     except PlotError as e:
         raise Invalid(str(e), ("query", e.field)) from None
     return Response(png, media_type="image/png")
