@@ -37,6 +37,9 @@ WORLD_FIELDS = {
 }
 """Grid names that change the world rather than the behaviour's Params."""
 
+MAX_SAMPLES_PER_RUN = 100_000
+"""Metric samples one run may keep (steps / metrics_every): every run's series is stored."""
+
 Seed = Annotated[int, Field(ge=0, lt=2**63)]
 GridValue = bool | int | float | str
 
@@ -185,8 +188,12 @@ def resolve(request: SweepRequest, settings: Settings) -> SweepSpec:
     if steps > settings.max_steps_per_run:
         raise Invalid(f"steps: {steps} is above the limit max_steps_per_run={settings.max_steps_per_run}",
                       ("body", "steps"))
-    spec = SweepSpec(preset=preset.id, grid=grid, seeds=seeds, steps=steps,
-                     metrics_every=merged.metrics_every or preset.metrics_every, sweep=request.sweep, plot=plot)
+    every = merged.metrics_every or preset.metrics_every
+    if steps // every > MAX_SAMPLES_PER_RUN:
+        raise Invalid(f"metrics_every: {steps} steps every {every} would keep {steps // every} samples per run, above "
+                      f"{MAX_SAMPLES_PER_RUN}; sample less often", ("body", "metrics_every"))
+    spec = SweepSpec(preset=preset.id, grid=grid, seeds=seeds, steps=steps, metrics_every=every,
+                     sweep=request.sweep, plot=plot)
     if spec.total > settings.max_runs_per_sweep:
         raise Invalid(f"{spec.total} runs (grid points x seeds) is above the limit max_runs_per_sweep="
                       f"{settings.max_runs_per_sweep}", ("body", "grid" if grid else "seeds"))

@@ -76,3 +76,10 @@ def test_unknown_preset_or_ready_sweep_is_not_found():
         resolve(SweepRequest(preset="nope"), SETTINGS)
     with pytest.raises(NotFound):
         resolve(SweepRequest(sweep="nope"), SETTINGS)
+
+
+def test_a_run_keeps_at_most_max_samples_metric_samples():
+    with pytest.raises(Invalid) as e:
+        resolve(SweepRequest(preset="random-walk", steps=200_002, metrics_every=2), Settings())
+    assert e.value.loc == ("body", "metrics_every") and "100001 samples per run" in e.value.message
+    assert resolve(SweepRequest(preset="random-walk", steps=200_000, metrics_every=2), Settings()).steps == 200_000
