@@ -21,8 +21,9 @@ pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("sweeps")]
 
 def _pool_workers() -> list[psutil.Process]:
     """The pool's worker processes: children of the fork server, our own child."""
-    me = os.getpid()
-    return [p for p in psutil.Process(me).children(recursive=True) if p.ppid() != me]
+    servers = [p for p in psutil.Process(os.getpid()).children()
+               if "multiprocessing.forkserver" in " ".join(p.cmdline())]
+    return [w for s in servers for w in s.children()]
 
 
 def test_a_killed_worker_is_replaced_and_every_run_finishes(tmp_path):
