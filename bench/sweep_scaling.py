@@ -5,7 +5,9 @@ the local pool (same sweep, same number of worker processes).
 The 1- and 2-worker sweeps are timed in alternating rounds and the ratio is
 taken per round (medians reported), so a change in machine load falls on
 both. The pool start (fork server, imports) is timed apart and reported, not
-counted in the runs per minute: a sweep pays it once.
+counted in the runs per minute: a sweep pays it once. Beside each, the same
+runs in 1 and 2 bare processes (no pool, no store, no queue) give the
+machine's own ratio: what the pool could reach here at best.
 
     .venv/bin/python bench/sweep_scaling.py [--runs 12] [--steps 3000] [--rounds 3] [--no-dask]
 """
@@ -14,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing as mp
 import shutil
 import socket
 import statistics
@@ -27,7 +30,7 @@ from typing import Any
 from app.settings import Settings
 from app.sweeps.backends import Backend, DaskBackend, LocalBackend
 from app.sweeps.spec import SweepRequest, SweepSpec, resolve
-from app.sweeps.task import RunTask
+from app.sweeps.task import RunTask, run_task
 
 
 class _Count:
@@ -55,6 +58,24 @@ def timed(backend: Backend, spec: SweepSpec) -> float:
     wall = time.perf_counter() - t0
     assert events.n_done == spec.total, f"{events.n_failed} runs failed"
     return wall
+
+
+def _share(tasks: list[RunTask]) -> None:
+    for t in tasks:
+        run_task(t)
+
+
+def bare(spec: SweepSpec, workers: int) -> float:
+    """The same runs split over ``workers`` plain processes: the machine's ceiling."""
+    ctx = mp.get_context("forkserver")
+    tasks = spec.tasks("bench")
+    procs = [ctx.Process(target=_share, args=(tasks[i::workers],)) for i in range(workers)]
+    t0 = time.perf_counter()
+    for p in procs:
+        p.start()
+    for p in procs:
+        p.join()
+    return time.perf_counter() - t0
 
 
 def sweep(preset: str, runs: int, steps: int) -> SweepSpec:
@@ -91,24 +112,32 @@ def main() -> None:
     args = ap.parse_args()
     spec = sweep(args.preset, args.runs, args.steps)
     warm = sweep(args.preset, 2, 1)
-    start = {w: timed(LocalBackend(w), warm) for w in (1, 2)}  # pool start + 2 one-step runs
+    fork_server = timed(LocalBackend(1), warm)  # the fork server starts once per process
+    start = {w: timed(LocalBackend(w), warm) for w in (1, 2)}  # a pool's start + 2 one-step runs
     walls: dict[int, list[float]] = {1: [], 2: []}
+    bare_walls: dict[int, list[float]] = {1: [], 2: []}
     for r in range(args.rounds):
         for w in ((1, 2) if r % 2 == 0 else (2, 1)):
             walls[w].append(timed(LocalBackend(w), spec) - start[w])
+            bare_walls[w].append(bare(spec, w))
     rpm = {w: [60 * spec.total / x for x in walls[w]] for w in walls}
     ratios = [b / a for a, b in zip(rpm[1], rpm[2], strict=True)]
+    machine = [a / b for a, b in zip(bare_walls[1], bare_walls[2], strict=True)]
     out: dict[str, object] = {
         "preset": args.preset, "runs": spec.total, "steps": args.steps,
+        "fork_server_start_s": round(fork_server, 2),
         "pool_start_s": {str(w): round(s, 2) for w, s in start.items()},
         "runs_per_min_1_worker": round(statistics.median(rpm[1]), 1),
         "runs_per_min_2_workers": round(statistics.median(rpm[2]), 1),
         "ratio_2_over_1": round(statistics.median(ratios), 2),
         "ratio_per_round": [round(x, 2) for x in ratios],
+        "bare_processes_ratio_2_over_1": round(statistics.median(machine), 2),
+        "bare_ratio_per_round": [round(x, 2) for x in machine],
     }
     print(f"{spec.total} runs of {args.preset}, {args.steps} steps: "
           f"{out['runs_per_min_1_worker']} runs/min on 1 worker, {out['runs_per_min_2_workers']} on 2 "
-          f"(ratio {out['ratio_2_over_1']}, per round {out['ratio_per_round']}; pool start {out['pool_start_s']} s)")
+          f"(ratio {out['ratio_2_over_1']}, per round {out['ratio_per_round']}; pool start {out['pool_start_s']} s); "
+          f"bare processes: ratio {out['bare_processes_ratio_2_over_1']} (per round {out['bare_ratio_per_round']})")
     if not args.no_dask:
         address, procs = start_cluster(2)
         try:
