@@ -7,7 +7,9 @@ taken per round (medians reported), so a change in machine load falls on
 both. The pool start (fork server, imports) is timed apart and reported, not
 counted in the runs per minute: a sweep pays it once. Beside each, the same
 runs in 1 and 2 bare processes (no pool, no store, no queue) give the
-machine's own ratio: what the pool could reach here at best.
+machine's own ratio: what the pool could reach here at best. The pool's busy
+fraction (time its workers spent inside runs / (wall x workers)) says how
+much of the wall the pool itself loses, whatever the load.
 
     .venv/bin/python bench/sweep_scaling.py [--runs 12] [--steps 3000] [--rounds 3] [--no-dask]
 """
@@ -37,12 +39,14 @@ class _Count:
     def __init__(self) -> None:
         self.n_done = 0
         self.n_failed = 0
+        self.busy = 0.0  # seconds the workers spent inside runs
 
     def dispatched(self, task: RunTask) -> None:
         pass
 
     def done(self, task: RunTask, result: dict[str, Any]) -> None:
         self.n_done += 1
+        self.busy += result["wall_s"]
 
     def retry(self, task: RunTask, error: str) -> None:
         pass
@@ -51,12 +55,17 @@ class _Count:
         self.n_failed += 1
 
 
+BUSY: dict[int, list[float]] = {1: [], 2: []}  # per local sweep: worker time in runs / (wall x workers)
+
+
 def timed(backend: Backend, spec: SweepSpec) -> float:
     events = _Count()
     t0 = time.perf_counter()
     backend.run(spec.tasks("bench"), events, threading.Event())
     wall = time.perf_counter() - t0
     assert events.n_done == spec.total, f"{events.n_failed} runs failed"
+    if isinstance(backend, LocalBackend) and spec.total > 2:
+        BUSY[backend.workers].append(events.busy / (wall * backend.workers))
     return wall
 
 
@@ -131,13 +140,15 @@ def main() -> None:
         "runs_per_min_2_workers": round(statistics.median(rpm[2]), 1),
         "ratio_2_over_1": round(statistics.median(ratios), 2),
         "ratio_per_round": [round(x, 2) for x in ratios],
+        "pool_busy_fraction": {str(w): round(statistics.median(b), 3) for w, b in BUSY.items() if b},
         "bare_processes_ratio_2_over_1": round(statistics.median(machine), 2),
         "bare_ratio_per_round": [round(x, 2) for x in machine],
     }
     print(f"{spec.total} runs of {args.preset}, {args.steps} steps: "
           f"{out['runs_per_min_1_worker']} runs/min on 1 worker, {out['runs_per_min_2_workers']} on 2 "
           f"(ratio {out['ratio_2_over_1']}, per round {out['ratio_per_round']}; pool start {out['pool_start_s']} s); "
-          f"bare processes: ratio {out['bare_processes_ratio_2_over_1']} (per round {out['bare_ratio_per_round']})")
+          f"bare processes: ratio {out['bare_processes_ratio_2_over_1']} (per round {out['bare_ratio_per_round']}); "
+          f"workers busy in runs {out['pool_busy_fraction']} of the wall")
     if not args.no_dask:
         address, procs = start_cluster(2)
         try:
