@@ -82,7 +82,6 @@ class LocalBackend:
         self.ctx = mp.get_context(start_method)
         if start_method == "forkserver":
             self.ctx.set_forkserver_preload(["app.sweeps.task", "app.presets", "app.behaviours"])
-        self._pool: ProcessPoolExecutor | None = None
         self._procs: dict[int, Any] = {}
         self._started: Any = None
         self._running: dict[int, int] = {}  # worker pid -> run index it last started
@@ -114,9 +113,11 @@ class LocalBackend:
             proc.join(timeout=2)
         self._drain()
         dead = {pid: p.exitcode for pid, p in self._procs.items() if p.exitcode not in (0, None, -signal.SIGTERM)}
-        on_dead = {self._running[pid] for pid in dead if pid in self._running}
         indices = {t.index for t in broken}
-        culprits = on_dead & indices or indices  # unknown culprit: charge all
+        if not dead or any(pid not in self._running for pid in dead):
+            culprits = indices  # a death we cannot place: charge every broken run
+        else:  # a worker that died idle (its last run had finished) charges none
+            culprits = {self._running[pid] for pid in dead} & indices
         codes = ", ".join(str(c) for c in dead.values()) or "unknown"
         return culprits, f"worker process died (exit code {codes})"
 
