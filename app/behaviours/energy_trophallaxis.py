@@ -96,7 +96,7 @@ from app.behaviours import register
 from app.behaviours.base import BLUE, GREEN, OFF, RED, YELLOW, BaseBehaviour, BehaviourParams, steer
 from app.behaviours.trophallaxis import best_neighbour, exchange_pairs
 from app.sim.fields import DensityGrid
-from app.sim.geometry import zone_contains
+from app.sim.geometry import in_any_zone, zone_contains, zones_of_kind
 from app.sim.interface import BehaviourMemory, Command, Observation
 from app.sim.sensors import Pairs, vector_sum, wrap
 
@@ -228,11 +228,7 @@ def _liar_rows(ids: np.ndarray, params: EnergyTrophallaxisParams) -> np.ndarray:
 
 
 def _in_kind(sim: Simulation, kind: str, pos: np.ndarray) -> np.ndarray:
-    out = np.zeros(len(pos), bool)
-    for z in sim.world.zones:
-        if z.kind == kind:
-            out |= zone_contains(z, pos)
-    return out
+    return in_any_zone(zones_of_kind(sim.world.zones, kind), pos)
 
 
 class EnergyTrophallaxis(BaseBehaviour):
@@ -423,8 +419,7 @@ class EnergyTrophallaxis(BaseBehaviour):
 def axis_position(sim: Simulation, pos: np.ndarray) -> float:
     """Median position of the robots along the line from the first station's centre
     (0) to the first working site's (1); 0 without both or without robots."""
-    docks = [z for z in sim.world.zones if z.kind == "dock"]
-    works = [z for z in sim.world.zones if z.kind == "work"]
+    docks, works = zones_of_kind(sim.world.zones, "dock"), zones_of_kind(sim.world.zones, "work")
     if not docks or not works or len(pos) == 0:
         return 0.0
     a, b = np.asarray(docks[0].center, float), np.asarray(works[0].center, float)
@@ -438,8 +433,7 @@ def trail_contrast(sim: Simulation, grid: DensityGrid, width: float) -> float:
     (the middle ``CORRIDOR_SPAN`` of the centre distance) and off the zones, so that a
     crowd around the station alone does not count as a trail. 1: no preferred
     direction; 0 before any count or without a station and a working site."""
-    docks = [z for z in sim.world.zones if z.kind == "dock"]
-    works = [z for z in sim.world.zones if z.kind == "work"]
+    docks, works = zones_of_kind(sim.world.zones, "dock"), zones_of_kind(sim.world.zones, "work")
     counts = grid.counts
     if not docks or not works or counts.sum() == 0:
         return 0.0

@@ -107,7 +107,7 @@ from scipy.spatial import cKDTree
 from app.behaviours import register
 from app.behaviours.base import BLUE, RED, BaseBehaviour, BehaviourParams, steer
 from app.sim.fields import DensityGrid
-from app.sim.geometry import segments_cross, zone_contains
+from app.sim.geometry import in_any_zone, segments_cross, zone_contains, zones_of_kind
 from app.sim.interface import BehaviourMemory, Command, Observation
 from app.sim.sensors import Pairs, norm, vector_sum, wrap
 
@@ -270,14 +270,7 @@ def _faulty_rows(ids: np.ndarray, params: TrophallaxisParams) -> tuple[np.ndarra
 
 
 def _zones(sim: Simulation, kind: str) -> list[Any]:
-    return [z for z in sim.world.zones if z.kind == kind]
-
-
-def _in_any(zones: list[Any], pos: np.ndarray) -> np.ndarray:
-    out = np.zeros(len(pos), bool)
-    for z in zones:
-        out |= zone_contains(z, pos)
-    return out
+    return zones_of_kind(sim.world.zones, kind)
 
 
 class Trophallaxis(BaseBehaviour):
@@ -378,7 +371,7 @@ class Trophallaxis(BaseBehaviour):
         for z, inside in enumerate(in_dirt):
             if w["dirt"][z] > 0 or not params.pickup:
                 real_dirt |= inside
-        on_dump = _in_any(dump_zones, pos) & alive
+        on_dump = in_any_zone(dump_zones, pos) & alive
         fp, liar = _faulty_rows(sim.swarm.ids, params)
         fp &= alive
         liar &= alive
@@ -442,8 +435,8 @@ class Trophallaxis(BaseBehaviour):
 
         # where the robots are now: sticky zones for the next step, densities, sticky traffic
         now = sim.swarm.pos
-        mem.on_sticky = _in_any(_zones(sim, "sticky"), now)
-        mem.on_target = _in_any(dirt_zones, now) if not params.pickup else np.zeros(n, bool)
+        mem.on_sticky = in_any_zone(_zones(sim, "sticky"), now)
+        mem.on_target = in_any_zone(dirt_zones, now) if not params.pickup else np.zeros(n, bool)
         ld = mem.loaded & alive
         w["loaded_steps"] += int(ld.sum())
         w["loaded_sticky_steps"] += int((ld & mem.on_sticky).sum())

@@ -4,6 +4,7 @@ casts, line-of-sight tests and zone containment. Pure numpy, no physics."""
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -228,3 +229,15 @@ def zone_contains(zone: Zone, points: np.ndarray) -> np.ndarray:
         return (d * d).sum(axis=1) <= zone.radius**2
     assert zone.size is not None
     return (np.abs(d[:, 0]) <= zone.size[0] / 2) & (np.abs(d[:, 1]) <= zone.size[1] / 2)
+
+
+def zones_of_kind(zones: Iterable[Zone], kind: str) -> list[Zone]:
+    return [z for z in zones if z.kind == kind]
+
+
+def in_any_zone(zones: Iterable[Zone], points: np.ndarray) -> np.ndarray:
+    """Per point: inside at least one of ``zones``."""
+    out = np.zeros(len(points), bool)
+    for z in zones:
+        out |= zone_contains(z, points)
+    return out

@@ -7,7 +7,7 @@ Every length is in metres, every speed in m/s, every angle in radians with
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -63,6 +63,21 @@ _EPUCK_IR = tuple(
     math.radians(a) for a in (-17.0, -46.0, -90.0, -151.5, 151.5, 90.0, 46.0, 17.0)
 )
 
+# Jasmine micro-robot (001, trophallaxis experiments): 3 x 3 cm body.
+_JASMINE = RobotModel(
+    name="jasmine",
+    radius=0.015,
+    wheel_base=0.024,
+    max_speed=0.10,
+    mass=0.05,
+    motor_force=0.25,
+    ir_angles=_ring(6),
+    ir_range=0.06,
+    ir_exponent=2.0,
+    ir_aperture=math.radians(60.0),
+    description="Jasmine-like micro-robot: 3 cm body, 10 cm/s, 6 IR sectors",
+)
+
 MODELS: dict[str, RobotModel] = {
     # 002 (aggregation thesis) s-bot fast model: radius 2.9 cm, 0.3 cm per 0.1 s
     # step, 15 IR sensors reading up to 13 cm, 4 microphones hearing to 100 cm.
@@ -100,34 +115,14 @@ MODELS: dict[str, RobotModel] = {
         ir_aperture=math.radians(30.0),
         description="e-puck of the flocking study (003): 7 cm diameter, 13 cm/s",
     ),
-    # Jasmine micro-robot (001, trophallaxis experiments): 3 x 3 cm body.
-    "jasmine": RobotModel(
-        name="jasmine",
-        radius=0.015,
-        wheel_base=0.024,
-        max_speed=0.10,
-        mass=0.05,
-        motor_force=0.25,
-        ir_angles=_ring(6),
-        ir_range=0.06,
-        ir_exponent=2.0,
-        ir_aperture=math.radians(60.0),
-        description="Jasmine-like micro-robot: 3 cm body, 10 cm/s, 6 IR sectors",
-    ),
+    "jasmine": _JASMINE,
     # Jasmine III of the kinetic energy-foraging study (001 Sec. 12.6): the
     # same 3 cm body and IR ring, at the v = 30 cm/s of the chapter's coverage
     # estimate (Sec. 12.6.2, eq. 12.17); docking contacts are the dock's slots.
-    "jasmine3": RobotModel(
+    "jasmine3": replace(
+        _JASMINE,
         name="jasmine3",
-        radius=0.015,
-        wheel_base=0.024,
         max_speed=0.30,
-        mass=0.05,
-        motor_force=0.25,
-        ir_angles=_ring(6),
-        ir_range=0.06,
-        ir_exponent=2.0,
-        ir_aperture=math.radians(60.0),
         description="Jasmine III of the energy-foraging study (001 Sec. 12.6): 3 cm body, 30 cm/s, 6 IR sectors",
     ),
     # Kube & Zhang's box-pushing micro-robots (004). The paper gives the
