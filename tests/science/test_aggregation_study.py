@@ -62,6 +62,14 @@ def test_strategy4_has_the_best_td(study, record_property):
         assert best > median_final(study, k, "td_m"), k
 
 
+def test_strategy4_clusters_are_sparse_caught_at_13cm_more_than_at_10cm(study):
+    # 002: strategy 4's ECS at 13 cm (the IR range) is far above its ECS at 10 cm; the
+    # others' clusters are tight, so the threshold changes them little.
+    gap = {k: median_final(study, k, "ecs_13cm") - median_final(study, k, "ecs_10cm") for k in STRATEGIES}
+    assert gap[4] > 0
+    assert gap[4] == max(gap.values()) and all(gap[4] > 2 * gap[k] for k in (1, 2, 3)), gap
+
+
 def test_distance_travelled_frozen_strategy_lowest_segregation_highest(study, record_property):
     record_property("final distance_travelled_m", medians(study, "distance_travelled_m"))
     travelled = {k: median_final(study, k, "distance_travelled_m") for k in STRATEGIES}
