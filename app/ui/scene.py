@@ -10,11 +10,12 @@ import numpy as np
 import viser
 
 from app.live.session import Snapshot
+from app.sim.docks import dock_slots
 from app.sim.geometry import box_outline, circle_outline, closed_segments, rounded_rect
 from app.sim.simulation import Simulation
 from app.sim.spec import BoxObstacle, HollowCylinderObstacle
 from app.ui import meshes
-from app.ui.colours import PUCK_COLOURS, ZONE_COLOURS, heatmap, linear, robot_colours
+from app.ui.colours import DOCK_SLOT, PUCK_COLOURS, ZONE_COLOURS, heatmap, linear, robot_colours
 from app.ui.stream import StreamPlan
 
 FLOOR = (232, 232, 226)
@@ -34,6 +35,7 @@ class SessionScene:
         self.pucks: Any = None
         self.boxes: Any = None
         self.heat: Any = None
+        self.dock_slots = np.zeros((0, 2))  # the charging slots drawn (m)
         self.half_size = (1.0, 1.0)
         self.radius = 0.03
         self.height = 0.04
@@ -95,6 +97,14 @@ class SessionScene:
                                                                                           dtype=np.float32)
             sc.add_mesh_simple(f"/world/zones/{k}", v, f, color=colour, opacity=0.8,
                                position=(z.center[0], z.center[1], 0.0))
+        # a dock that declares its slots shows where each robot charges
+        slots = dock_slots([z for z in world.zones if z.kind == "dock" and z.slots])
+        self.dock_slots = slots.pos
+        if slots.count:
+            v, f = meshes.disc(1.15 * self.radius, 0.0015, 0.0025, 24)
+            sc.add_batched_meshes_simple(
+                "/world/dock_slots", v, f, batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (slots.count, 1)),
+                batched_positions=_xyz(slots.pos), batched_colors=np.tile(DOCK_SLOT, (slots.count, 1)), lod="off")
         self._build_objects(sim)
         self.heat = None
 

@@ -120,3 +120,13 @@ def test_the_scene_draws_every_puck_of_the_puck_sets(viewer_of):
     session, viewer = viewer_of("cachecons-types-2")
     viewer.frame()
     assert viewer.scene.pucks is not None and len(viewer.scene._puck_rows) == session.sim.pucks.count == 60
+
+
+def test_the_scene_marks_each_charging_slot_of_a_dock(viewer_of):
+    session, viewer = viewer_of("homeostasis-best-10")
+    viewer.frame()
+    (dock,) = [z for z in session.sim.world.zones if z.kind == "dock"]
+    assert len(viewer.scene.dock_slots) == dock.slots == 5
+    _, viewer = viewer_of("energy-trophallaxis")  # docks without slots: nothing marked
+    viewer.frame()
+    assert len(viewer.scene.dock_slots) == 0
