@@ -61,6 +61,9 @@ def _call(fn: RunFn, task: RunTask) -> dict[str, Any]:
     return fn(task)
 
 
+UNREAD_EXIT = 255  # multiprocessing.popen_forkserver's exit code when the fork server cannot report it
+
+
 class LocalBackend:
     """A process pool of ``workers`` processes (default: one per core).
 
@@ -113,6 +116,10 @@ class LocalBackend:
             proc.join(timeout=2)
         self._drain()
         dead = {pid: p.exitcode for pid, p in self._procs.items() if p.exitcode not in (0, None, -signal.SIGTERM)}
+        # 255 is the fork server's "could not read how it ended": when a worker also died
+        # with a real code, the 255s are the pool's own shutdown of the others, not deaths
+        sure = {pid: c for pid, c in dead.items() if c != UNREAD_EXIT}
+        dead = sure or dead
         indices = {t.index for t in broken}
         if not dead or any(pid not in self._running for pid in dead):
             culprits = indices  # a death we cannot place: charge every broken run

@@ -62,3 +62,25 @@ def test_a_run_that_kills_its_worker_every_time_ends_failed_and_the_sweep_comple
         assert all(r["state"] == "done" and r["attempts"] == 0 for i, r in enumerate(manager.runs(sid)) if i != 1)
     finally:
         manager.close()
+
+
+class _Ended:
+    def __init__(self, exitcode):
+        self.exitcode = exitcode
+
+    def join(self, timeout=None):
+        pass
+
+
+def test_the_run_on_the_killed_worker_is_charged_not_one_whose_end_the_fork_server_could_not_read():
+    from app.sweeps.backends import LocalBackend
+    from app.sweeps.task import RunTask
+
+    backend = LocalBackend(workers=2)
+    tasks = [RunTask(sweep_id="s", index=i, preset="random-walk", seed=i, steps=10, metrics_every=10) for i in (0, 1)]
+    backend._procs = {11: _Ended(-signal.SIGKILL), 12: _Ended(255)}  # 255: popen_forkserver could not read it
+    backend._running = {11: 1, 12: 0}
+    culprits, why = backend._culprits(tasks)
+    assert culprits == {1} and "-9" in why and "255" not in why
+    backend._procs = {12: _Ended(255)}  # nothing better known: the unreadable end is the death
+    assert backend._culprits(tasks)[0] == {0}
