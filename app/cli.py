@@ -153,14 +153,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.summary_out:
         Path(args.summary_out).write_text(summary_csv(grid, runs))
     if args.plot:
-        from app.sweeps.plot import PlotError, plot
+        from app.sweeps.plot import PlotError, choose, plot
 
         try:
-            png = plot(spec.grid, runs, args.metric or spec.plot.get("metric") or next(iter(runs[0]["final"])),
-                       args.param or spec.plot.get("param") or grid[0],
-                       args.group or (spec.plot.get("group") if not args.param else None),
+            png = plot(spec.grid, runs, *choose(spec, runs, args.metric, args.param, args.group),
                        title=spec.sweep or spec.preset, kind=args.plot_kind)
-        except (PlotError, IndexError, StopIteration) as e:
+        except PlotError as e:
             raise CliError(f"--plot: {e}") from None
         Path(args.plot).write_bytes(png)
     done = sum(r["state"] == "done" for r in runs)

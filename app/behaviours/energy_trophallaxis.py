@@ -217,11 +217,6 @@ def transfer(e: np.ndarray, q: np.ndarray, pairs: Pairs, D: float) -> tuple[np.n
     return de, dq, float(np.abs(flow).sum())
 
 
-def _within(pairs: Pairs, r: float) -> Pairs:
-    keep = pairs.d <= r
-    return Pairs(i=pairs.i[keep], j=pairs.j[keep], d=pairs.d[keep], bearing=pairs.bearing[keep])
-
-
 def _liar_rows(ids: np.ndarray, params: EnergyTrophallaxisParams) -> np.ndarray:
     rank = np.argsort(np.argsort(ids, kind="stable"), kind="stable")
     return (rank < round(params.liar_fraction * len(ids))) | (ids == params.liar_id)
@@ -261,7 +256,7 @@ class EnergyTrophallaxis(BaseBehaviour):
         e = mem.energy
         hungry = mem.seeking
         goal = mem.goal
-        seen = _within(obs.neighbours, params.comm_range)
+        seen = obs.neighbours.within(params.comm_range)
         if params.mode == "blink":
             # hungry robots climb the blink frequency, rich ones descend it: one sign flip
             sign = np.where(hungry, 1.0, -1.0)
@@ -325,7 +320,7 @@ class EnergyTrophallaxis(BaseBehaviour):
         total_before = float(e.sum())
 
         # trophallaxis: richer to poorer, among the robots that stood in range when they sensed
-        de, dq, moved = transfer(e, q, _within(obs.neighbours, params.transfer_range), params.D)
+        de, dq, moved = transfer(e, q, obs.neighbours.within(params.transfer_range), params.D)
         e += de
         q += dq
         np.clip(q, 0.0, e, out=q)  # the tracer is a label: float residue never leaves e

@@ -45,6 +45,11 @@ class Pairs:
     def count(self) -> int:
         return len(self.i)
 
+    def within(self, r: float) -> Pairs:
+        """The pairs at most ``r`` apart (a shorter range than the sensor's)."""
+        keep = self.d <= r
+        return Pairs(i=self.i[keep], j=self.j[keep], d=self.d[keep], bearing=self.bearing[keep])
+
     def per_robot(self, n: int) -> np.ndarray:
         """Number of robots each robot perceives."""
         return np.bincount(self.i, minlength=n)

@@ -46,6 +46,18 @@ def _values(done: list[dict[str, Any]], metric: str, param: str, v: Any, group: 
             if r["values"][param] == v and (group is None or r["values"][group] == gv)]
 
 
+def choose(spec: Any, runs: list[dict[str, Any]], metric: str | None, param: str | None,
+           group: str | None) -> tuple[str, str, str | None]:
+    """What to plot when the caller leaves it open: the ready sweep's defaults
+    (its ``plot`` table), else the runs' first metric and the first grid
+    parameter; the default group only where it is not the x axis."""
+    metric = metric or spec.plot.get("metric") or next((m for r in runs for m in r["final"]), "robots_alive")
+    param = param or spec.plot.get("param") or next(iter(spec.grid), "")
+    if group is None and spec.plot.get("group") not in (None, param):
+        group = spec.plot["group"]
+    return metric, param, group
+
+
 def plot(grid: dict[str, list[Any]], runs: list[dict[str, Any]], metric: str, param: str,
          group: str | None = None, title: str = "", kind: str = "box") -> bytes:
     """A PNG; PlotError names the bad argument."""

@@ -10,7 +10,7 @@ from fastapi import APIRouter, Depends, Query, Request, Response, status
 from app.api.schemas import ErrorPublic, SweepPublic
 from app.live.errors import Invalid
 from app.sweeps.manager import SweepManager
-from app.sweeps.plot import PlotError
+from app.sweeps.plot import PlotError, choose
 from app.sweeps.plot import plot as draw
 from app.sweeps.results import runs_csv, series_csv, summary_csv
 from app.sweeps.spec import SweepRequest, ready_sweeps
@@ -81,10 +81,7 @@ def plot(sweep_id: str, sweeps: Sweeps,
                                                           "(Fig. 5.3)")] = "box") -> Response:
     spec = sweeps.spec(sweep_id)
     runs = sweeps.runs(sweep_id)
-    metric = metric or spec.plot.get("metric") or next((m for r in runs for m in r["final"]), "robots_alive")
-    param = param or spec.plot.get("param") or next(iter(spec.grid), "")
-    if group is None and "group" in spec.plot and spec.plot["group"] != param:
-        group = spec.plot["group"]
+    metric, param, group = choose(spec, runs, metric, param, group)
     try:
         png = draw(spec.grid, runs, metric, param, group, title=f"sweep {sweep_id}: {spec.sweep or spec.preset}",
                    kind=kind)
