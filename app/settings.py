@@ -30,6 +30,17 @@ class Settings(BaseSettings):
     stream_budget: Annotated[int, Field(ge=10_000, description="bytes per second per browser, at most")] = 1_000_000
     default_preset: Annotated[str | None, Field(description="a session created at start-up")] = None
 
+    # access and request bounds (app/live/access.py has the token rule)
+    admin_token: Annotated[str | None, Field(
+        repr=False, min_length=16, description="a token that controls every session and sweep (unset: none)")] = None
+    public_read: Annotated[bool, Field(
+        description="viewing and reading sessions need no token (false: reading needs one too)")] = True
+    cors_origins: Annotated[list[str], Field(
+        description="origins allowed cross-origin requests (empty: none, CORS closed)")] = []
+    max_body_bytes: Annotated[int, Field(ge=1024, description="largest request body, in bytes")] = 1_000_000
+    max_preset_bytes: Annotated[int, Field(ge=256, description="largest custom preset, in bytes of JSON")] = 64_000
+    max_custom_presets: Annotated[int, Field(ge=0, le=10_000, description="custom presets stored at once")] = 100
+
     # batch sweeps (app/sweeps): where their store lives, where runs go, and their limits
     data_dir: Annotated[Path, Field(description="directory of the sweep store (sweeps.sqlite)")] = Path("data")
     sweep_backend: Annotated[Literal["local", "dask"] | None, Field(

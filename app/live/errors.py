@@ -18,6 +18,18 @@ class LabError(Exception):
         self.loc = tuple(loc)
 
 
+class Unauthorised(LabError):
+    """A request that changes a session came without a token."""
+
+    status = 401
+
+
+class Forbidden(LabError):
+    """A token was given, but it does not control this session."""
+
+    status = 403
+
+
 class NotFound(LabError):
     status = 404
 

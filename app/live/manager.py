@@ -7,6 +7,7 @@ import threading
 from collections.abc import Callable
 from typing import Any
 
+from app.live.access import may_control, require_control
 from app.live.errors import Invalid, NotFound, TooMany
 from app.live.session import RunSpec, Session
 from app.presets import Preset, PresetError, load_preset, preset_ids
@@ -73,6 +74,14 @@ class SessionManager:
             self._sessions[sid] = session
         self._tell("created", session)
         return session
+
+    def may_control(self, session: Session, token: str | None) -> bool:
+        """The token rule (app/live/access.py): the session's own token or the admin token."""
+        return may_control(session.token, token, self.settings.admin_token)
+
+    def require_control(self, session: Session, token: str | None) -> None:
+        """401 without a token, 403 with one that does not control ``session``."""
+        require_control(session.token, token, self.settings.admin_token)
 
     def get(self, session_id: str) -> Session:
         session = self._sessions.get(session_id)

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from app.behaviours import get_behaviour
+from app.live.access import new_token
 from app.live.errors import Conflict, Invalid, NotFound, validate_params
 from app.presets import Preset, PresetError, build_simulation
 from app.sim.commands import AddRobots, KillRobots, RemoveBarrier, RemoveRobots, SetParams
@@ -66,8 +67,9 @@ class RunSpec:
 
 class Session:
     def __init__(self, session_id: str, spec: RunSpec, *, speed: float | None, max_robots: int,
-                 running: bool = True) -> None:
+                 running: bool = True, token: str | None = None) -> None:
         self.id = session_id
+        self.token = token or new_token()  # controls this session (app/live/access.py)
         self.created = datetime.now(UTC)
         self.max_robots = max_robots
         self.lock = threading.RLock()
