@@ -8,7 +8,9 @@ tables and overrides what it gives (tables merge key by key).
 
 from __future__ import annotations
 
+import json
 import os
+import re
 import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -25,9 +27,29 @@ MAX_STEPS = 10_000_000
 
 PRESETS_DIR = Path(os.environ.get("SWARMLAB_PRESETS_DIR", Path(__file__).resolve().parents[1] / "presets"))
 
+SLUG = r"^[a-z0-9][a-z0-9-]{0,63}$"
+"""A preset id (and a ready sweep's name): the only strings that become file names under presets/."""
+_SLUG = re.compile(r"[a-z0-9][a-z0-9-]{0,63}")  # fullmatch: Python's ``$`` would let a trailing newline through
+
 
 class PresetError(ValueError):
-    """A preset that cannot be loaded, with a one-line reason naming the field."""
+    """A preset that cannot be loaded, with a one-line reason naming the field (``loc``, when known)."""
+
+    def __init__(self, message: str, loc: tuple[str | int, ...] = ()) -> None:
+        super().__init__(message)
+        self.loc = loc
+
+
+def is_slug(name: object) -> bool:
+    return isinstance(name, str) and _SLUG.fullmatch(name) is not None
+
+
+def check_slug(name: object, field: str = "preset") -> str:
+    """``name`` if it is a well-formed id; PresetError naming ``field`` otherwise (never a path)."""
+    if not is_slug(name):
+        raise PresetError(f"{field}: {str(name)[:80]!r} is not a preset id (lowercase letters, digits and '-', "
+                          "at most 64, starting with a letter or digit)", (field,))
+    return str(name)
 
 
 class _Strict(BaseModel):
@@ -70,7 +92,7 @@ class Expect(_Strict):
 
 
 class Preset(_Strict):
-    id: Annotated[str, Field(pattern=r"^[a-z0-9][a-z0-9-]*$")]
+    id: Annotated[str, Field(pattern=SLUG)]
     version: Annotated[int, Field(ge=1)]
     behaviour: str
     description: str
@@ -84,7 +106,7 @@ class Preset(_Strict):
     params: dict[str, Any] = {}
     events: list[Event] = []
     expect: Expect | None = None
-    extends: str | None = None
+    extends: Annotated[str, Field(pattern=SLUG)] | None = None
 
     @model_validator(mode="after")
     def _behaviour_params(self) -> Preset:
@@ -103,22 +125,58 @@ def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _raw(preset_id: str, seen: tuple[str, ...] = ()) -> dict[str, Any]:
+def _read(preset_id: str, custom_dir: Path | None) -> tuple[dict[str, Any], str]:
+    """The file's tables and its name: a built-in TOML in presets/, else a custom JSON in ``custom_dir``."""
+    check_slug(preset_id)  # from here on the id is safe as a file name
     path = PRESETS_DIR / f"{preset_id}.toml"
-    if not path.is_file():
-        raise PresetError(f"unknown preset {preset_id!r} (see `swarmlab presets`)")
+    if path.is_file():
+        try:
+            return tomllib.loads(path.read_text()), path.name
+        except tomllib.TOMLDecodeError as e:
+            raise PresetError(f"{path.name}: {e}") from None
+    custom = custom_dir / f"{preset_id}.json" if custom_dir is not None else None
+    if custom is not None and custom.is_file():
+        try:
+            data = json.loads(custom.read_text()).get("preset")
+        except (ValueError, AttributeError):
+            data = None
+        if not isinstance(data, dict):
+            raise PresetError(f"{custom.name}: not a stored custom preset")
+        return data, custom.name
+    raise PresetError(f"unknown preset {preset_id!r} (see `swarmlab presets`)")
+
+
+def _raw(preset_id: str, seen: tuple[str, ...] = (), custom_dir: Path | None = None) -> dict[str, Any]:
     if preset_id in seen:
         raise PresetError(f"preset {preset_id!r} extends itself")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as e:
-        raise PresetError(f"{path.name}: {e}") from None
+    data, name = _read(preset_id, custom_dir)
     parent = data.get("extends")
     if parent:
-        base = _raw(parent, (*seen, preset_id))
+        if not is_slug(parent):
+            raise PresetError(f"{name}: extends: {str(parent)[:80]!r} is not a preset id", ("extends",))
+        base = _raw(parent, (*seen, preset_id))  # built-ins only: a custom preset extends a built-in one
         base.pop("expect", None)
         data = _merge(base, data)
     return data
+
+
+def preset_tables(preset_id: str, custom_dir: Path | None = None) -> dict[str, Any]:
+    """A preset's tables as read, ``extends`` merged in (a sweep keeps a custom preset's this way)."""
+    return _raw(preset_id, custom_dir=custom_dir)
+
+
+def merged(data: dict[str, Any]) -> dict[str, Any]:
+    """A preset's tables with its ``extends`` (a built-in preset) merged under them."""
+    parent = data.get("extends")
+    if not parent:
+        return dict(data)
+    if not is_slug(parent):
+        raise PresetError(f"extends: {str(parent)[:80]!r} is not a preset id", ("extends",))
+    if parent not in builtin_ids():
+        raise PresetError(f"extends: unknown built-in preset {parent!r}", ("extends",))
+    base = _raw(parent, (str(data.get("id")),))
+    base.pop("expect", None)
+    return _merge(base, data)
 
 
 def format_validation_error(e: ValidationError, prefix: str = "") -> str:
@@ -128,27 +186,54 @@ def format_validation_error(e: ValidationError, prefix: str = "") -> str:
 
 
 def parse_preset(data: dict[str, Any], name: str = "preset") -> Preset:
+    """Validate a preset's (merged) tables; PresetError names the field, in its message and its ``loc``."""
+    behaviour, params = data.get("behaviour"), data.get("params", {})
+    if isinstance(behaviour, str) and behaviour in registry() and isinstance(params, dict):
+        params_cls = get_behaviour(behaviour).Params  # checked first, so the error names the parameter
+        unknown = sorted(set(params) - set(params_cls.model_fields))
+        if unknown:
+            raise PresetError(f"{name}: params.{unknown[0]}: unknown parameter for behaviour {behaviour} "
+                              f"(known: {', '.join(params_cls.model_fields)})", ("params", unknown[0]))
+        try:
+            params_cls.model_validate(params)
+        except ValidationError as e:
+            raise PresetError(format_validation_error(e, f"{name}: params."),
+                              ("params", *e.errors()[0]["loc"])) from None
     try:
         return Preset.model_validate(data)
     except ValidationError as e:
-        raise PresetError(format_validation_error(e, f"{name}: ")) from None
+        raise PresetError(format_validation_error(e, f"{name}: "), tuple(e.errors()[0]["loc"])) from None
     except ValueError as e:
         raise PresetError(f"{name}: {e}") from None
 
 
-def load_preset(preset_id: str) -> Preset:
-    data = _raw(preset_id)
+def load_preset(preset_id: str, custom_dir: Path | None = None) -> Preset:
+    """A built-in preset, or a custom one from ``custom_dir`` (``<data_dir>/presets``, see app/live/custom_presets)."""
+    data = _raw(preset_id, custom_dir=custom_dir)
+    name = f"{preset_id}.toml" if (PRESETS_DIR / f"{preset_id}.toml").is_file() else f"{preset_id}.json"
     if data.get("id") != preset_id:
-        raise PresetError(f"{preset_id}.toml: id must be {preset_id!r}, got {data.get('id')!r}")
-    return parse_preset(data, f"{preset_id}.toml")
+        raise PresetError(f"{name}: id must be {preset_id!r}, got {data.get('id')!r}")
+    return parse_preset(data, name)
 
 
-def preset_ids() -> list[str]:
-    return sorted(p.stem for p in PRESETS_DIR.glob("*.toml"))
+def builtin_ids() -> list[str]:
+    return sorted(p.stem for p in PRESETS_DIR.glob("*.toml") if is_slug(p.stem))
 
 
-def list_presets() -> list[Preset]:
-    return [load_preset(i) for i in preset_ids()]
+def custom_ids(custom_dir: Path | None) -> list[str]:
+    if custom_dir is None or not custom_dir.is_dir():
+        return []
+    builtin = set(builtin_ids())
+    return sorted(p.stem for p in custom_dir.glob("*.json") if is_slug(p.stem) and p.stem not in builtin)
+
+
+def preset_ids(custom_dir: Path | None = None) -> list[str]:
+    """Built-in ids, then the custom ones in ``custom_dir`` (if given)."""
+    return builtin_ids() + custom_ids(custom_dir)
+
+
+def list_presets(custom_dir: Path | None = None) -> list[Preset]:
+    return [load_preset(i, custom_dir) for i in preset_ids(custom_dir)]
 
 
 def build_simulation(preset: Preset, *, seed: int | None = None, robots: int | None = None,
@@ -182,4 +267,6 @@ def build_simulation(preset: Preset, *, seed: int | None = None, robots: int | N
     )
 
 
-__all__ = ["Preset", "PresetError", "build_simulation", "list_presets", "load_preset", "preset_ids", "registry"]
+__all__ = ["SLUG", "Preset", "PresetError", "build_simulation", "builtin_ids", "check_slug", "custom_ids", "is_slug",
+           "list_presets", "load_preset", "merged", "parse_preset", "preset_ids", "preset_tables",
+           "registry"]

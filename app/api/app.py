@@ -8,14 +8,16 @@ from contextlib import asynccontextmanager
 from typing import Any
 
 from fastapi import APIRouter, FastAPI, Request
+from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse
 
 import app as app_pkg
 from app.api.deps import Manager
+from app.api.limits import BodyLimit
 from app.api.routers import behaviours, presets, sessions, sweeps
 from app.api.schemas import Health
 from app.api.viewer_relay import Hub, viewer_router
-from app.live.errors import Invalid, LabError
+from app.live.errors import Invalid, LabError, Unauthorised
 from app.live.manager import SessionManager
 from app.settings import Settings
 from app.sweeps.manager import SweepManager
@@ -28,7 +30,8 @@ def lab_error_response(_: Request, exc: Exception) -> JSONResponse:
         body = {"detail": [{"loc": list(exc.loc), "msg": exc.message, "type": "value_error"}]}
     else:
         body = {"detail": exc.message}
-    return JSONResponse(body, status_code=exc.status)
+    headers = {"WWW-Authenticate": "Bearer"} if isinstance(exc, Unauthorised) else None
+    return JSONResponse(body, status_code=exc.status, headers=headers)
 
 
 def create_app(settings: Settings | None = None, manager: SessionManager | None = None,
@@ -50,6 +53,11 @@ def create_app(settings: Settings | None = None, manager: SessionManager | None 
     api.state.manager = manager
     api.state.sweeps = sweep_manager
     api.add_exception_handler(LabError, lab_error_response)
+    api.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
+    if settings.cors_origins:  # closed by default: no Access-Control-* header unless origins are configured
+        api.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_credentials=False,
+                           allow_methods=["GET", "POST", "PUT", "PATCH", "DELETE"],
+                           allow_headers=["Authorization", "Content-Type"])
 
     v1 = APIRouter(prefix="/api/v1")
 

@@ -8,8 +8,11 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from app.presets import SLUG
+
 Speed = Annotated[float, Field(gt=0, allow_inf_nan=False)] | Literal["max"]
 Seed = Annotated[int, Field(ge=0, lt=2**63)]
+PresetId = Annotated[str, Field(pattern=SLUG, description="preset id (GET /presets): a-z, 0-9 and '-', at most 64")]
 
 
 class _Request(BaseModel):
@@ -40,6 +43,7 @@ class BehaviourDetail(BehaviourSummary):
 
 class PresetSummary(BaseModel):
     id: str
+    custom: bool = Field(False, description="posted over the API (POST /presets), not a file in presets/")
     version: int
     behaviour: str
     description: str
@@ -60,8 +64,20 @@ class PresetDetail(PresetSummary):
     expect: dict[str, Any] | None
 
 
+class CustomPresetCreate(_Request):
+    id: PresetId
+    preset: dict[str, Any] = Field(description="the same keys as a preset TOML file (id may be left out); "
+                                               "extends may name a built-in preset",
+                                   examples=[{"extends": "random-walk", "version": 1, "description": "mine",
+                                              "params": {"p_turn": 0.1}}])
+
+
+class CustomPresetCreated(PresetDetail):
+    token: str = Field(description="may delete this preset: 'Authorization: Bearer <token>'")
+
+
 class SessionCreate(_Request):
-    preset: str = Field(description="preset id (GET /presets)")
+    preset: PresetId
     seed: Seed | None = Field(None, description="defaults to the preset's seed")
     params: dict[str, Any] = Field(default_factory=dict, description="overrides of the behaviour's params")
     robots: Annotated[int, Field(ge=0)] | None = Field(None, description="robot count instead of the preset's")
@@ -70,7 +86,7 @@ class SessionCreate(_Request):
 
 
 class PresetLoad(_Request):
-    preset: str
+    preset: PresetId
     seed: Seed | None = None
     params: dict[str, Any] = Field(default_factory=dict)
     robots: Annotated[int, Field(ge=0)] | None = None
@@ -96,6 +112,13 @@ class SessionPublic(BaseModel):
     created: str
     generation: int = Field(description="changes on reset and preset load")
     viewer_url: str = Field(description="the session's viewer page on this server")
+
+
+class SessionCreated(SessionPublic):
+    """The answer to POST /sessions: the only place the control token is shown."""
+
+    token: str = Field(description="the session's control token: send it as 'Authorization: Bearer <token>'")
+    control_url: str = Field(description="the viewer link that gives a browser control: /viewer/<id>/?token=<token>")
 
 
 class StepRequest(_Request):
@@ -178,3 +201,9 @@ class SweepPublic(BaseModel):
     created: float = Field(description="Unix time")
     elapsed_s: float
     eta_s: float | None = Field(description="estimated seconds left, from this server's rate so far")
+
+
+class SweepCreated(SweepPublic):
+    """The answer to POST /sweeps: the only place the sweep's token is shown."""
+
+    token: str = Field(description="may cancel this sweep: 'Authorization: Bearer <token>'")

@@ -10,6 +10,7 @@ reading needs a token too. The REST layer sends the token as
 
 from __future__ import annotations
 
+import hashlib
 import secrets
 
 from app.live.errors import Forbidden, Unauthorised
@@ -37,3 +38,19 @@ def require_control(session_token: str, given: str | None, admin_token: str | No
                            f"'Authorization: Bearer <token>' (the token is returned when the {what} is created)")
     if not may_control(session_token, given, admin_token):
         raise Forbidden(f"the token given does not control this {what}")
+
+
+def token_digest(token: str) -> str:
+    """What is stored on disk for a sweep's or a custom preset's token: a leaked data dir gives no control."""
+    return hashlib.sha256(token.encode()).hexdigest()
+
+
+def require_stored(digest: str | None, given: str | None, admin_token: str | None, what: str) -> None:
+    """The token rule against a stored digest (None: only the admin token controls it)."""
+    require_control(digest or "", token_digest(given) if given else None,
+                    token_digest(admin_token) if admin_token else None, what)
+
+
+def may_stored(digest: str | None, given: str | None, admin_token: str | None) -> bool:
+    return may_control(digest or "", token_digest(given) if given else None,
+                       token_digest(admin_token) if admin_token else None)

@@ -44,6 +44,12 @@ class Invalid(LabError):
     status = 422
 
 
+class TooLarge(LabError):
+    """A body or a custom preset above its size limit (the message names the limit)."""
+
+    status = 413
+
+
 class TooMany(LabError):
     """A count limit (sessions at once) is reached."""
 

@@ -4,25 +4,31 @@ from __future__ import annotations
 
 import secrets
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 from app.live.access import may_control, require_control
+from app.live.custom_presets import CustomPresets
 from app.live.errors import Invalid, NotFound, TooMany
 from app.live.session import RunSpec, Session
-from app.presets import Preset, PresetError, load_preset, preset_ids
+from app.presets import Preset, PresetError, is_slug, load_preset, preset_ids
 from app.settings import Settings
 
 Listener = Callable[[str, Session], None]  # ("created" | "deleted", session)
 
 
-def find_preset(preset_id: str) -> Preset:
-    if preset_id not in preset_ids():
+def find_preset(preset_id: str, custom_dir: Path | None = None, loc: Sequence[str] = ("body", "preset")) -> Preset:
+    """A built-in preset, or a custom one in ``custom_dir``: 422 for an id that is no slug, 404 for an unknown one."""
+    if not is_slug(preset_id):
+        raise Invalid(f"{loc[-1]}: {str(preset_id)[:80]!r} is not a preset id (lowercase letters, digits and '-', "
+                      "at most 64)", loc)
+    if preset_id not in preset_ids(custom_dir):
         raise NotFound(f"preset {preset_id!r} not found (GET /api/v1/presets lists them)")
     try:
-        return load_preset(preset_id)
+        return load_preset(preset_id, custom_dir)
     except PresetError as e:
-        raise Invalid(str(e), ("body", "preset")) from None
+        raise Invalid(str(e), loc) from None
 
 
 class SessionManager:
@@ -31,6 +37,14 @@ class SessionManager:
         self._sessions: dict[str, Session] = {}
         self._lock = threading.Lock()
         self._listeners: list[Listener] = []
+        self.custom_presets = CustomPresets(settings)
+
+    def find_preset(self, preset_id: str, loc: Sequence[str] = ("body", "preset")) -> Preset:
+        """A built-in or custom preset of this server (the viewer's preset list should use this and preset_ids)."""
+        return find_preset(preset_id, self.custom_presets.dir, loc)
+
+    def preset_ids(self) -> list[str]:
+        return preset_ids(self.custom_presets.dir)
 
     def subscribe(self, listener: Listener) -> None:
         """Hear of sessions created and deleted (the viewer opens a scene per session)."""
@@ -52,7 +66,7 @@ class SessionManager:
     def create(self, preset_id: str, *, seed: int | None = None, params: dict[str, Any] | None = None,
                robots: int | None = None, speed: float | str | None = None, running: bool = True) -> Session:
         """A new session; ``speed`` None takes the default, "max" runs flat out."""
-        preset = find_preset(preset_id)
+        preset = self.find_preset(preset_id)
         factor = self.check_speed(self.settings.default_speed if speed is None else speed)
         with self._lock:
             if len(self._sessions) >= self.settings.max_sessions:

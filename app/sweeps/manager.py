@@ -9,6 +9,7 @@ import threading
 import time
 from typing import Any
 
+from app.live.access import may_stored, require_stored, token_digest
 from app.live.errors import Conflict, Invalid, NotFound
 from app.settings import Settings
 from app.sweeps.backends import Backend, RunFn, make_backend
@@ -103,7 +104,8 @@ class SweepManager:
             self._store.close()
 
     # -- sweeps ---------------------------------------------------------
-    def create(self, request: SweepRequest) -> str:
+    def create(self, request: SweepRequest, token: str | None = None) -> str:
+        """Validate, store and start a sweep; ``token`` (its digest is stored) may cancel it, as may the admin."""
         spec = resolve(request, self.settings)
         with self._lock:
             if len(self._active) >= self.settings.max_sweeps_running:
@@ -112,7 +114,7 @@ class SweepManager:
             sid = secrets.token_hex(4)
             while self.store.exists(sid):
                 sid = secrets.token_hex(4)
-            self.store.create(sid, spec, self.settings.backend)
+            self.store.create(sid, spec, self.settings.backend, token_digest(token) if token else None)
             self._launch_locked(sid)
         return sid
 
@@ -140,6 +142,15 @@ class SweepManager:
         finally:
             with self._lock:
                 self._active.pop(sid, None)
+
+    def may_control(self, sid: str, token: str | None) -> bool:
+        self._check(sid)
+        return may_stored(self.store.token_digest(sid), token, self.settings.admin_token)
+
+    def require_control(self, sid: str, token: str | None) -> None:
+        """401 without a token, 403 with one that is neither the sweep's nor the admin's."""
+        self._check(sid)
+        require_stored(self.store.token_digest(sid), token, self.settings.admin_token, "sweep")
 
     def cancel(self, sid: str) -> None:
         self._check(sid)

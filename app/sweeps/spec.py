@@ -20,8 +20,10 @@ from typing import Annotated, Any
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from app.behaviours import get_behaviour
+from app.live.custom_presets import custom_dir
 from app.live.errors import Invalid, NotFound, validate_params
-from app.presets import Preset, PresetError, load_preset, preset_ids
+from app.live.manager import find_preset
+from app.presets import SLUG, Preset, builtin_ids, is_slug, preset_tables
 from app.settings import Settings
 from app.sim.models import MODELS
 from app.sim.spec import WorldSpec
@@ -49,9 +51,9 @@ class SweepRequest(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    sweep: str | None = Field(None, description="a ready sweep in sweeps/ (e.g. aggregation-systematic); "
-                                                "the other fields override the file's")
-    preset: str | None = Field(None, description="the preset every run starts from")
+    sweep: str | None = Field(None, pattern=SLUG, description="a ready sweep in sweeps/ (e.g. aggregation-systematic); "
+                                                              "the other fields override the file's")
+    preset: str | None = Field(None, pattern=SLUG, description="the preset every run starts from (built-in or custom)")
     grid: dict[str, list[GridValue]] | None = Field(
         None, description="values per name: any Params field of the preset's behaviour, or robots, arena_size, "
                           "arena_width, arena_height; runs are the product of all lists, times the seeds")
@@ -74,6 +76,7 @@ class SweepSpec(BaseModel):
     metrics_every: int
     sweep: str | None = None
     plot: dict[str, str] = {}  # a ready sweep's default plot: metric, param, group
+    preset_data: dict[str, Any] | None = None  # a custom preset's tables, kept: workers and restarts need no file
 
     @property
     def points(self) -> list[dict[str, GridValue]]:
@@ -93,15 +96,17 @@ class SweepSpec(BaseModel):
             for s, seed in enumerate(self.seeds):
                 out.append(RunTask(sweep_id=sweep_id, index=p * len(self.seeds) + s, preset=self.preset,
                                    seed=seed, steps=self.steps, metrics_every=self.metrics_every,
-                                   params=params, world=world, values=values))
+                                   params=params, world=world, values=values, preset_data=self.preset_data))
         return out
 
 
 def ready_sweeps() -> list[str]:
-    return sorted(p.stem for p in SWEEPS_DIR.glob("*.toml"))
+    return sorted(p.stem for p in SWEEPS_DIR.glob("*.toml") if is_slug(p.stem))
 
 
 def load_ready_sweep(name: str) -> dict[str, Any]:
+    if not is_slug(name):
+        raise Invalid(f"sweep: {name[:80]!r} is not a ready sweep's name (a preset-style id)", ("body", "sweep"))
     path = SWEEPS_DIR / f"{name}.toml"
     if name not in ready_sweeps():
         raise NotFound(f"sweep file {name!r} not found (known: {', '.join(ready_sweeps())})", ("body", "sweep"))
@@ -137,13 +142,12 @@ def _check_world_value(name: str, value: Any, settings: Settings) -> None:
         raise Invalid(f"{name}: {value!r} must be a length in metres in (0, 1000]", loc)
 
 
-def _preset(name: str) -> Preset:
-    if name not in preset_ids():
-        raise NotFound(f"preset {name!r} not found (GET /api/v1/presets lists them)", ("body", "preset"))
-    try:
-        return load_preset(name)
-    except PresetError as e:
-        raise Invalid(str(e), ("body", "preset")) from None
+def _preset(name: str, settings: Settings) -> tuple[Preset, dict[str, Any] | None]:
+    """The preset, and for a custom one its merged tables (what the runs are built from)."""
+    preset = find_preset(name, custom_dir(settings))
+    if name in builtin_ids():
+        return preset, None
+    return preset, preset_tables(name, custom_dir(settings))
 
 
 def resolve(request: SweepRequest, settings: Settings) -> SweepSpec:
@@ -162,7 +166,7 @@ def resolve(request: SweepRequest, settings: Settings) -> SweepSpec:
         merged = request
     if merged.preset is None:
         raise Invalid("preset: a sweep needs a preset (or a ready sweep that names one)", ("body", "preset"))
-    preset = _preset(merged.preset)
+    preset, preset_data = _preset(merged.preset, settings)
     params_cls = get_behaviour(preset.behaviour).Params
     grid = dict(merged.grid or {})
 
@@ -193,7 +197,7 @@ def resolve(request: SweepRequest, settings: Settings) -> SweepSpec:
         raise Invalid(f"metrics_every: {steps} steps every {every} would keep {steps // every} samples per run, above "
                       f"{MAX_SAMPLES_PER_RUN}; sample less often", ("body", "metrics_every"))
     spec = SweepSpec(preset=preset.id, grid=grid, seeds=seeds, steps=steps, metrics_every=every,
-                     sweep=request.sweep, plot=plot)
+                     sweep=request.sweep, plot=plot, preset_data=preset_data)
     if spec.total > settings.max_runs_per_sweep:
         raise Invalid(f"{spec.total} runs (grid points x seeds) is above the limit max_runs_per_sweep="
                       f"{settings.max_runs_per_sweep}", ("body", "grid" if grid else "seeds"))

@@ -23,7 +23,7 @@ from app.sweeps.task import RunTask
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS sweeps (
     id TEXT PRIMARY KEY, created REAL NOT NULL, spec TEXT NOT NULL, state TEXT NOT NULL,
-    backend TEXT NOT NULL, error TEXT, finished REAL
+    backend TEXT NOT NULL, error TEXT, finished REAL, token TEXT
 );
 CREATE TABLE IF NOT EXISTS runs (
     sweep_id TEXT NOT NULL REFERENCES sweeps(id), run_index INTEGER NOT NULL,
@@ -46,6 +46,9 @@ class SweepStore:
         self._db.execute("PRAGMA journal_mode=WAL")
         self._db.execute("PRAGMA synchronous=FULL")  # a committed run survives a crash of the process or the OS
         self._db.executescript(SCHEMA)
+        columns = {r[1] for r in self._db.execute("PRAGMA table_info(sweeps)")}
+        if "token" not in columns:  # a store from before tokens: its sweeps are the admin's to cancel
+            self._db.execute("ALTER TABLE sweeps ADD COLUMN token TEXT")
 
     def close(self) -> None:
         with self._lock:
@@ -56,12 +59,13 @@ class SweepStore:
             return self._db.execute(sql, args).fetchall()
 
     # -- sweeps ---------------------------------------------------------
-    def create(self, sweep_id: str, spec: SweepSpec, backend: str) -> None:
+    def create(self, sweep_id: str, spec: SweepSpec, backend: str, token_digest: str | None = None) -> None:
         rows = [(sweep_id, t.index, json.dumps(t.values), t.seed) for t in spec.tasks(sweep_id)]
         with self._lock:
             self._db.execute("BEGIN")
-            self._db.execute("INSERT INTO sweeps (id, created, spec, state, backend) VALUES (?, ?, ?, 'running', ?)",
-                             (sweep_id, time.time(), spec.model_dump_json(), backend))
+            self._db.execute("INSERT INTO sweeps (id, created, spec, state, backend, token) "
+                             "VALUES (?, ?, ?, 'running', ?, ?)",
+                             (sweep_id, time.time(), spec.model_dump_json(), backend, token_digest))
             self._db.executemany("INSERT INTO runs (sweep_id, run_index, vals, seed) VALUES (?, ?, ?, ?)", rows)
             self._db.execute("COMMIT")
 
@@ -71,6 +75,11 @@ class SweepStore:
     def spec(self, sweep_id: str) -> SweepSpec:
         (text,), = self._exec("SELECT spec FROM sweeps WHERE id = ?", (sweep_id,))
         return SweepSpec.model_validate_json(text)
+
+    def token_digest(self, sweep_id: str) -> str | None:
+        """The digest of the token that controls the sweep (app/live/access.py), None for an old sweep."""
+        (digest,), = self._exec("SELECT token FROM sweeps WHERE id = ?", (sweep_id,))
+        return str(digest) if digest else None
 
     def ids(self, states: tuple[str, ...] | None = None) -> list[str]:
         if states is None:

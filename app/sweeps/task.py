@@ -22,15 +22,16 @@ class RunTask:
     world: dict[str, Any] = field(default_factory=dict)  # robots, arena_size, arena_width, arena_height
     values: dict[str, Any] = field(default_factory=dict)  # the grid point, as the CSV shows it
     attempts: int = 0  # worker deaths so far (kept across restarts)
+    preset_data: dict[str, Any] | None = None  # a custom preset's tables (None: the built-in ``preset``)
 
 
 def run_task(task: RunTask) -> dict[str, Any]:
     """Build the run exactly as a live session would (same preset, seed, overrides) and run it."""
-    from app.presets import build_simulation, load_preset
+    from app.presets import build_simulation, load_preset, parse_preset
     from app.sweeps.spec import world_with
 
     t0 = time.perf_counter()
-    preset = load_preset(task.preset)
+    preset = parse_preset(task.preset_data) if task.preset_data is not None else load_preset(task.preset)
     preset = preset.model_copy(update={"world": world_with(preset.world, task.world),
                                        "metrics_every": task.metrics_every})
     sim = build_simulation(preset, seed=task.seed, overrides=task.params)

@@ -15,10 +15,16 @@ from app.settings import Settings
 API = "/api/v1"
 
 
+ADMIN = "admin-token-for-the-tests-0123456789"
+
+TOKENS: dict[str, str] = {}
+"""Each session's control token by id, as POST /sessions gave it (ids are random: no clash between tests)."""
+
+
 @pytest.fixture
-def settings() -> Settings:
+def settings(tmp_path) -> Settings:
     return Settings(max_sessions=3, max_robots_per_session=60, max_steps_per_call=500, max_speed=100.0,
-                    viewer=False)
+                    viewer=False, data_dir=tmp_path, admin_token=ADMIN)
 
 
 @pytest.fixture
@@ -28,9 +34,20 @@ def client(settings: Settings):
 
 
 def new_session(client, preset: str = "aggregation-strategy-1", **body) -> dict:
+    """Create a (paused) session; the answer includes its ``token``, also kept for ``auth(id)``."""
     r = client.post(f"{API}/sessions", json={"preset": preset, "running": False, **body})
     assert r.status_code == 201, r.text
+    TOKENS[r.json()["id"]] = r.json()["token"]
     return r.json()
+
+
+def bearer(token: str) -> dict[str, str]:
+    return {"Authorization": f"Bearer {token}"}
+
+
+def auth(session_id: str) -> dict[str, str]:
+    """The headers that control the session ``session_id`` (created with new_session)."""
+    return bearer(TOKENS[session_id])
 
 
 def wait_for(predicate, timeout: float = 10.0) -> bool:

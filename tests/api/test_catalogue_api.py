@@ -36,9 +36,12 @@ def test_presets_list_and_detail(client):
 
 
 def test_preset_ids_cannot_reach_outside_the_presets_folder(client):
-    for bad in ("..%2Fpyproject", "%2E%2E%2F%2E%2E%2Fetc%2Fpasswd", "nope"):
+    for bad in ("..%2Fpyproject", "%2E%2E%2F%2E%2E%2Fetc%2Fpasswd", "nope", "..", "%2Fetc%2Fpasswd"):
         r = client.get(f"{API}/presets/{bad}")
         assert r.status_code == 404, bad
+    for bad in ("%2E%2E", "..pyproject", "Random-Walk", "random-walk%00", "random-walk%0A", "a" * 65, "-x"):
+        r = client.get(f"{API}/presets/{bad}")
+        assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["path", "preset_id"], (bad, r.text)
 
 
 def test_openapi_documents_every_endpoint_with_its_models(client):
@@ -61,4 +64,7 @@ def test_openapi_documents_every_endpoint_with_its_models(client):
     for name in ("SessionCreate", "SessionPublic", "RobotsAdd", "SnapshotPublic", "FieldPublic", "MetricsSeries"):
         assert name in doc["components"]["schemas"], name
     ok = paths[f"{API}/sessions"]["post"]["responses"]["201"]["content"]["application/json"]["schema"]
-    assert ok["$ref"].endswith("/SessionPublic")
+    assert ok["$ref"].endswith("/SessionCreated")
+    created = doc["components"]["schemas"]["SessionCreated"]["properties"]
+    assert {"token", "control_url", "id", "viewer_url"} <= set(created)
+    assert "token" not in doc["components"]["schemas"]["SessionPublic"]["properties"]
