@@ -41,9 +41,10 @@ def _free_port() -> int:
 
 
 @pytest.fixture(scope="module")
-def server():
+def server(tmp_path_factory):
     api_port, viewer_port = _free_port(), _free_port()
-    env = {**os.environ, "SWARMLAB_MAX_SESSIONS": "4"}
+    env = {**os.environ, "SWARMLAB_MAX_SESSIONS": "4",
+           "SWARMLAB_DATA_DIR": str(tmp_path_factory.mktemp("data"))}  # its own store and custom presets
     proc = subprocess.Popen(
         [sys.executable, "-m", "app.cli", "serve", "--api-port", str(api_port), "--viewer-port", str(viewer_port),
          "--preset", "aggregation-strategy-4", "--speed", "20"],
@@ -77,6 +78,8 @@ def test_a_session_is_driven_over_http(server):
     with httpx.Client(timeout=30) as c:
         s = c.post(f"{api}/sessions", json={"preset": "lab-two-rooms", "speed": 5}).json()
         sid = s["id"]
+        assert c.delete(f"{api}/sessions/{sid}/robots/3").status_code == 401  # changes need the token
+        c.headers["Authorization"] = f"Bearer {s['token']}"
         assert c.delete(f"{api}/sessions/{sid}/robots/3").status_code == 200
         assert c.delete(f"{api}/sessions/{sid}/barriers/door").json()["barriers_removed"] == ["door"]
         assert c.patch(f"{api}/sessions/{sid}/params", json={"p_turn": 0.1}).json()["params"]["p_turn"] == 0.1

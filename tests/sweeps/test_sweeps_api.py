@@ -101,12 +101,14 @@ def test_sweeps_at_once_is_a_limit_and_cancel_keeps_finished_runs(client):
     second = client.post(API, json={"preset": "random-walk", "steps": 10})
     assert second.status_code == 422 and "max_sweeps_running=1" in second.json()["detail"][0]["msg"]
     assert wait_for(lambda: client.get(f"{API}/{sid}").json()["runs_done"] >= 1, 30)
-    assert client.delete(f"{API}/{sid}").status_code == 204
+    owner = {"Authorization": f"Bearer {long.json()['token']}"}
+    assert client.delete(f"{API}/{sid}").status_code == 401  # cancelling is the sweep owner's (or the admin's)
+    assert client.delete(f"{API}/{sid}", headers=owner).status_code == 204
     info = client.get(f"{API}/{sid}").json()
     assert info["state"] == "cancelled" and 1 <= info["runs_done"] < 40
     done = [t for t in rows(client.get(f"{API}/{sid}/results.csv").text) if t["state"] == "done"]
     assert len(done) == info["runs_done"] and all(float(t["distance_travelled_m"]) > 0 for t in done)
-    assert client.delete(f"{API}/{sid}").status_code == 409
+    assert client.delete(f"{API}/{sid}", headers=owner).status_code == 409
     assert client.get(f"{API}/nope").status_code == 404
     assert client.post(API, json={"preset": "random-walk", "steps": 10}).status_code == 202  # the slot is free
 
