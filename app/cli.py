@@ -42,8 +42,16 @@ def _parse_sets(items: Sequence[str]) -> dict[str, Any]:
     return out
 
 
+def _custom_dir() -> Path:
+    """Custom presets posted to a server with this data dir (SWARMLAB_DATA_DIR) run here too."""
+    from app.live.custom_presets import custom_dir
+    from app.settings import Settings
+
+    return custom_dir(Settings())
+
+
 def cmd_presets(args: argparse.Namespace) -> int:
-    presets = list_presets()
+    presets = list_presets(_custom_dir())
     if args.json:
         print(json.dumps([
             {"id": p.id, "version": p.version, "behaviour": p.behaviour,
@@ -58,7 +66,7 @@ def cmd_presets(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    preset = load_preset(args.preset)
+    preset = load_preset(args.preset, _custom_dir())
     steps = preset.steps if args.steps is None else args.steps
     if not 1 <= steps <= MAX_STEPS:
         raise CliError(f"--steps must be between 1 and {MAX_STEPS}")

@@ -74,3 +74,15 @@ def test_serve_refuses_a_port_in_use_naming_the_flag(capsys):
 def test_serve_refuses_a_bad_port_number(capsys):
     assert main(["serve", "--api-port", "70000"]) == 2
     assert "api_port" in capsys.readouterr().err
+
+
+def test_a_custom_preset_of_the_data_dir_runs_from_the_cli_without_a_token(capsys, tmp_path, monkeypatch):
+    from app.live.custom_presets import CustomPresets
+    from app.settings import Settings
+
+    CustomPresets(Settings(data_dir=tmp_path)).add("my-walk", {"extends": "random-walk", "version": 1,
+                                                               "description": "mine", "params": {"p_turn": 0.1}})
+    monkeypatch.setenv("SWARMLAB_DATA_DIR", str(tmp_path))
+    assert main(["presets"]) == 0 and "my-walk" in capsys.readouterr().out
+    assert main(["run", "my-walk", "--steps", "20", "--robots", "5", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["metrics"]["robots_alive"] == 5

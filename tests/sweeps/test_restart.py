@@ -52,7 +52,7 @@ def test_a_killed_server_resumes_its_sweep_without_losing_or_repeating_a_run(tmp
         r = httpx.post(f"{api}/sweeps", json={"preset": "random-walk", "grid": {"robots": [10, 12]},
                                               "seeds": RUNS // 2, "steps": 1500}, timeout=10)
         assert r.status_code == 202, r.text
-        sid = r.json()["id"]
+        sid, token = r.json()["id"], r.json()["token"]
         assert wait_for(lambda: httpx.get(f"{api}/sweeps/{sid}").json()["runs_done"] >= 3, 60, 0.05)
         os.killpg(first.pid, signal.SIGKILL)
         first.wait(timeout=10)
@@ -69,11 +69,16 @@ def test_a_killed_server_resumes_its_sweep_without_losing_or_repeating_a_run(tmp
     try:
         listed = httpx.get(f"{api}/sweeps").json()
         assert [s["id"] for s in listed] == [sid] and listed[0]["runs_done"] >= len(before)
+        # its token is in the store: a stranger cannot cancel it after the restart either
+        assert httpx.delete(f"{api}/sweeps/{sid}").status_code == 401
+        assert httpx.delete(f"{api}/sweeps/{sid}", headers={"Authorization": "Bearer " + "z" * 24}).status_code == 403
         assert wait_for(lambda: httpx.get(f"{api}/sweeps/{sid}").json()["state"] != "running", 90, 0.2)
         info = httpx.get(f"{api}/sweeps/{sid}").json()
         assert info["state"] == "done" and info["runs_done"] == RUNS and info["runs_failed"] == 0, info
         after = _done_rows(api, sid)
         assert sorted(after, key=int) == [str(i) for i in range(RUNS)]
+        owner = {"Authorization": f"Bearer {token}"}
+        assert httpx.delete(f"{api}/sweeps/{sid}", headers=owner).status_code == 409  # its owner's; but it is done
     finally:
         second.terminate()
         try:
