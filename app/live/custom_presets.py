@@ -46,16 +46,15 @@ class CustomPresets:
             preset = parse_preset(merged(data), f"custom preset {preset_id}")
         except PresetError as e:
             raise Invalid(str(e), (*loc, *e.loc)) from None
-        # scheduled add_robots would pass a session's robot limit unseen: the preset must keep within it
+        # scheduled add_robots would pass a session's robot limit unseen (the session checks only its start)
         limit, robots = self.settings.max_robots_per_session, preset.world.robots
-        if robots > limit:
-            raise Invalid(f"preset.world.robots: {robots} is above the limit max_robots_per_session={limit}",
-                          (*loc, "world", "robots"))
         for i, event in enumerate(preset.events):
-            robots += (event.count or len(event.positions)) if event.action == "add_robots" else 0
+            if event.action != "add_robots":
+                continue
+            robots += event.count or len(event.positions)
             if robots > limit:
-                raise Invalid(f"preset.events.{i}: adds robots up to {robots}, above the limit "
-                              f"max_robots_per_session={limit}", (*loc, "events", i, "count"))
+                raise Invalid(f"preset.events.{i}: adds robots up to {robots} (world.robots plus the events), above "
+                              f"the limit max_robots_per_session={limit}", (*loc, "events", i, "count"))
         return preset
 
     def add(self, preset_id: str, data: dict[str, Any]) -> tuple[Preset, str]:

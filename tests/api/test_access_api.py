@@ -227,9 +227,8 @@ def test_custom_presets_survive_a_restart(settings):
     ({**MINE, "id": "another-id"}, ["id"]),
     ({"version": 1, "description": "no behaviour"}, ["behaviour"]),
     ({**MINE, "behaviour": "telepathy"}, []),
-    ({**MINE, "world": {"robots": 61}}, ["world", "robots"]),  # max_robots_per_session=60 in these tests
     ({**MINE, "world": {"robots": 50}, "events": [{"at_step": 5, "action": "add_robots", "count": 11}]},
-     ["events", 0, "count"]),
+     ["events", 0, "count"]),  # 61 robots: above max_robots_per_session=60 of these tests
 ])
 def test_a_bad_custom_preset_is_a_422_naming_the_field_and_is_not_stored(client, settings, preset, loc):
     r = client.post(f"{API}/presets", json={"id": "bad-one", "preset": preset})
