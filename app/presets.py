@@ -138,7 +138,9 @@ def _read(preset_id: str, custom_dir: Path | None) -> tuple[dict[str, Any], str]
     if custom is not None and custom.is_file():
         try:
             data = json.loads(custom.read_text()).get("preset")
-        except (ValueError, AttributeError):
+        except FileNotFoundError:  # deleted between the listing and the read
+            raise PresetError(f"unknown preset {preset_id!r} (see `swarmlab presets`)") from None
+        except (OSError, ValueError, AttributeError):
             data = None
         if not isinstance(data, dict):
             raise PresetError(f"{custom.name}: not a stored custom preset")

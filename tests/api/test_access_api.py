@@ -410,3 +410,15 @@ def test_a_sweep_token_survives_a_restart_and_reading_follows_public_read(tmp_pa
         assert c.delete(url, headers=bearer("y" * 24)).status_code == 403
         r = c.delete(url, headers=bearer(made["token"]))
         assert r.status_code == 409 and "not running" in r.json()["detail"]  # allowed; the sweep is done
+
+
+def test_a_stored_custom_preset_that_no_longer_loads_is_left_out_of_the_list(client, settings):
+    add_preset(client, "stale")
+    path = settings.data_dir / "presets" / "stale.json"
+    record = json.loads(path.read_text())
+    record["preset"]["params"] = {"no_longer_a_param": 1}
+    path.write_text(json.dumps(record))
+    ids = [p["id"] for p in client.get(f"{API}/presets").json()]
+    assert "stale" not in ids and "random-walk" in ids
+    r = client.post(f"{API}/sessions", json={"preset": "stale"})
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "preset"]

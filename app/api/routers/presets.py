@@ -3,13 +3,17 @@ over the API (validated like files, stored in <data_dir>/presets)."""
 
 from __future__ import annotations
 
+import logging
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Path, Response, status
 
 from app.api.deps import CONTROL_ERRORS, ControlTokenDep, Manager
 from app.api.schemas import CustomPresetCreate, CustomPresetCreated, ErrorPublic, PresetDetail, PresetSummary
+from app.live.errors import LabError
 from app.presets import SLUG, Preset
+
+log = logging.getLogger(__name__)
 
 router = APIRouter(prefix="/presets", tags=["presets"])
 
@@ -32,7 +36,15 @@ def _detail(p: Preset, custom: bool) -> dict[str, Any]:
 @router.get("", response_model=list[PresetSummary])
 def get_presets(manager: Manager) -> list[dict[str, Any]]:
     custom = set(manager.custom_presets.ids())
-    return [_summary(manager.find_preset(i), i in custom) for i in manager.preset_ids()]
+    out = []
+    for i in manager.preset_ids():
+        try:
+            out.append(_summary(manager.find_preset(i), i in custom))
+        except LabError:  # a stored custom preset this version no longer accepts (or just deleted): not listed
+            if i not in custom:
+                raise
+            log.warning("custom preset %r does not load; not listed", i)
+    return out
 
 
 @router.get("/{preset_id}", response_model=PresetDetail, responses={404: {"model": ErrorPublic}})
