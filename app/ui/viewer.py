@@ -1,6 +1,8 @@
 """One viser server per live session, bound to loopback; the API's port (and
 the viewer port) relay browsers to it. Every browser of a session shares its
-scene and panel, so one frame is serialised once and sent to all of them.
+scene and read-only panel, so one frame is serialised once and sent to all of
+them; the controls exist only for the browsers that control the session
+(``ui/clients.py``), and a scene click acts only for them.
 
 A thread per viewer copies a snapshot of the session at up to the frame rate
 (lowered for large swarms by ``stream.plan``) and sends it as one atomic
@@ -23,6 +25,7 @@ from app.live.errors import LabError
 from app.live.manager import SessionManager
 from app.live.session import Session
 from app.settings import Settings
+from app.ui.clients import Clients
 from app.ui.panel import NO_FIELD, Panel
 from app.ui.scene import SessionScene
 from app.ui.stream import plan
@@ -51,22 +54,26 @@ class SessionViewer:
         self.port = self.server.get_port()  # viser silently moves on when a port is taken
         self.scene = SessionScene(self.server.scene)
         self.panel = Panel(self.server, session, manager)
+        self.clients = Clients(self.server, session, manager, self.panel)
         self.frames = 0
         self._generation: int | None = None
         self._closed = False
         self._last_slow = 0.0
+        self._rebuild()
         self.server.scene.on_click()(self._on_click)
         self.server.on_client_connect(self._on_connect)
-        self._rebuild()
+        self.server.on_client_disconnect(self.clients.disconnect)
         self._thread = threading.Thread(target=self._loop, name=f"viewer-{session.id}", daemon=True)
         if stream:
             self._thread.start()
 
     def _rebuild(self) -> None:
-        with self.session.lock:
+        with self.clients.lock, self.session.lock:  # this order everywhere: clients, then session
             snap = self.session.snapshot()
+            self.clients.drop_controls()
             self.scene.build(self.session.sim)
             self.panel.build()
+            self.clients.build_controls()
         self.scene.frame_camera(self.server.initial_camera)
         for client in self.server.get_clients().values():
             self.scene.frame_camera(client.camera)
@@ -74,6 +81,7 @@ class SessionViewer:
 
     def _on_connect(self, client: viser.ClientHandle) -> None:
         self.scene.frame_camera(client.camera)
+        self.clients.connect(client)
 
     def _loop(self) -> None:
         while not self._closed:
@@ -99,7 +107,7 @@ class SessionViewer:
             self.scene.update(snap, stream)
             if slow:
                 self._last_slow = time.perf_counter()
-                self.panel.refresh_status()
+                self.clients.sync(self.panel.refresh_status())
                 choice = self.panel.field_choice
                 self.scene.show_field(None if choice == NO_FIELD else self._field(choice))
                 self.panel.replot()
@@ -113,7 +121,10 @@ class SessionViewer:
             return None
 
     def _on_click(self, event: viser.SceneClickEvent) -> None:
-        mode = self.panel.click_mode
+        controls = self.clients.controls_of(event.client_id)
+        if controls is None:  # a watcher's click (or a forged one) changes nothing
+            return
+        mode = controls.click_mode
         if mode == "inspect":
             return
         point = self.scene.floor_point(event.ray_origin, event.ray_direction,

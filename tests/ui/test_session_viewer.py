@@ -8,6 +8,7 @@ import pytest
 from app.live.manager import SessionManager
 from app.settings import Settings
 from app.ui.viewer import SessionViewer, ViewerHub
+from tests.ui.viser_client import ViserClient
 
 
 @pytest.fixture
@@ -17,6 +18,8 @@ def lab():
     session = manager.create("lab-two-rooms", running=False)
     viewer = SessionViewer(session, manager, settings, stream=False)
     yield session, viewer
+    for c in getattr(viewer, "_test_clients", []):
+        c.close()
     viewer.close()
     manager.close()
 
@@ -35,15 +38,26 @@ def viewer_of():
         return session, viewer
     yield make
     for viewer, manager in opened:
+        for c in getattr(viewer, "_test_clients", []):
+            c.close()
         viewer.close()
         manager.close()
 
 
-def _down_at(viewer, x, y):
+def _controls(viewer, session):
+    """Connect a controlling client (a real viser client with the session's token); its control set."""
+    client = ViserClient(f"ws://127.0.0.1:{viewer.port}/?token={session.token}")
+    viewer._test_clients = [*getattr(viewer, "_test_clients", []), client]
+    assert client.wait_for(lambda: len(viewer.clients.controls) == len(viewer._test_clients))
+    return max(viewer.clients.controls.items())
+
+
+def _down_at(viewer, x, y, client_id):
     class Click:
         ray_origin = (x, y, 2.0)
         ray_direction = (0.0, 0.0, -1.0)
         client = None
+    Click.client_id = client_id
     return Click()
 
 
@@ -75,21 +89,24 @@ def test_a_reset_rebuilds_the_scene(lab):
     assert viewer._generation == session.generation == 1 and list(viewer.scene.barriers) == ["door"]
 
 
-def test_clicking_a_robot_kills_or_removes_it_by_the_panels_mode(lab):
+def test_clicking_a_robot_kills_or_removes_it_by_the_controllers_mode(lab):
     session, viewer = lab
+    cid, controls = _controls(viewer, session)
     snap = session.snapshot()
     x, y = snap.pos[0]
-    viewer.panel.click_mode = "inspect"
-    viewer._on_click(_down_at(viewer, x, y))
+    controls.click_mode = "inspect"
+    viewer._on_click(_down_at(viewer, x, y, cid))
     assert session.sim.swarm.n_alive == 30
-    viewer.panel.click_mode = "kill"
-    viewer._on_click(_down_at(viewer, x, y))
+    controls.click_mode = "kill"
+    viewer._on_click(_down_at(viewer, x, y, 999))  # not a controller: nothing happens
+    assert session.sim.swarm.n_alive == 30
+    viewer._on_click(_down_at(viewer, x, y, cid))
     assert not session.sim.swarm.alive[0] and session.sim.swarm.n == 30
     x, y = snap.pos[1]
-    viewer.panel.click_mode = "remove"
-    viewer._on_click(_down_at(viewer, x, y))
+    controls.click_mode = "remove"
+    viewer._on_click(_down_at(viewer, x, y, cid))
     assert int(snap.ids[1]) not in session.sim.swarm.ids.tolist() and session.sim.swarm.n == 29
-    viewer._on_click(_down_at(viewer, 5.0, 5.0))  # outside the arena: nothing happens
+    viewer._on_click(_down_at(viewer, 5.0, 5.0, cid))  # outside the arena: nothing happens
     assert session.sim.swarm.n == 29
 
 
@@ -110,8 +127,9 @@ def test_the_hub_opens_and_closes_a_viewer_with_each_session():
 
 def test_clicking_the_floor_sets_a_flocking_goal(viewer_of):
     session, viewer = viewer_of("flocking-thesis")
-    viewer.panel.click_mode = "set goal"
-    viewer._on_click(_down_at(viewer, 0.7, -0.4))
+    cid, controls = _controls(viewer, session)
+    controls.click_mode = "set goal"
+    viewer._on_click(_down_at(viewer, 0.7, -0.4, cid))
     p = session.sim.params
     assert p.goal_enabled and (p.goal_x, p.goal_y) == pytest.approx((0.7, -0.4))
 
