@@ -73,9 +73,13 @@ def serve(settings: Settings, preset: str | None, speed: float | str | None = No
     base = f"http://{shown}:{settings.api_port}"
     print(f"Swarm Lab API:    {base}/api/v1   (docs: {base}/docs)", flush=True)
     if hub is not None:
-        where = f"/viewer/{first.id}/" if first else "/viewer/"
-        print(f"Swarm Lab viewer: {base}{where}" + (
-            f"   (also http://{shown}:{settings.viewer_port}{where})" if len(servers) > 1 else ""), flush=True)
+        also = f"   (also on http://{shown}:{settings.viewer_port})" if len(servers) > 1 else ""
+        if first is None:
+            print(f"Swarm Lab viewer: {base}/viewer/{also}", flush=True)
+        else:  # the person who started it controls the first session; the class watches
+            print(f"Swarm Lab viewer: {base}/viewer/{first.id}/   (watch link, for the class){also}", flush=True)
+            print(f"  control link:   {base}/viewer/{first.id}/?token={first.token}   (yours: it can change the "
+                  f"session)", flush=True)
 
     async def run_all() -> None:
         await asyncio.gather(*(s.serve() for s in servers))
