@@ -63,7 +63,8 @@ def test_a_watcher_has_no_controls_and_its_forged_updates_and_clicks_change_noth
     assert CONTROLS & watcher.labels() == set()
     assert {"Control", "Token", "Unlock", "Views", "Download metrics CSV"} <= watcher.labels()
     assert CONTROLS - {"Pause"} <= controller.labels()
-    assert session.token not in str(watcher.gui)
+    assert all(session.token not in m for m in watcher.received) and watcher.received
+    assert any(session.token in m for m in controller.received)  # its control link
     # the controller sets its click to kill; the watcher forges every control it has seen the uuid of
     controller.update(controller.uuid_of("Click does"), "kill")
     assert controller.wait_for(lambda: viewer.clients.controls[controller.id].click_mode == "kill")

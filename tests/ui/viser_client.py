@@ -23,6 +23,7 @@ class ViserClient:
                                                  max_size=None, compression=None, open_timeout=10)
         self.gui: dict[str, dict[str, Any]] = {}  # uuid -> {"type", "label", "container"}
         self.notifications: list[dict[str, Any]] = []
+        self.received: list[str] = []  # every message as text, to check what a client was never sent
         self.close_code: int | None = None
         self._lock = threading.Lock()
         self._thread = threading.Thread(target=self._read, daemon=True)
@@ -50,6 +51,8 @@ class ViserClient:
 
     def _apply(self, m: dict[str, Any]) -> None:
         kind = m["type"]
+        if not kind.startswith("Scene"):  # frames are large and hold no text
+            self.received.append(repr(m))
         if kind == "GuiRemoveMessage":
             self.gui.pop(m["uuid"], None)
         elif kind == "NotificationShowMessage":
