@@ -20,6 +20,7 @@ import pytest
 pytestmark = pytest.mark.xdist_group("live-server")  # one server for the module, on one worker
 
 CHROMIUM = "/usr/bin/chromium"
+ADMIN = "live-test-admin-token-0123456789"  # the teacher's token: the viewer link with it controls any session
 ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts"
 CHROMIUM_FLAGS = ["--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader", "--disable-background-networking",
                   "--no-first-run", "--disable-component-update", "--disable-sync"]
@@ -43,7 +44,7 @@ def _free_port() -> int:
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
     api_port, viewer_port = _free_port(), _free_port()
-    env = {**os.environ, "SWARMLAB_MAX_SESSIONS": "4",
+    env = {**os.environ, "SWARMLAB_MAX_SESSIONS": "4", "SWARMLAB_ADMIN_TOKEN": ADMIN,
            "SWARMLAB_DATA_DIR": str(tmp_path_factory.mktemp("data"))}  # its own store and custom presets
     proc = subprocess.Popen(
         [sys.executable, "-m", "app.cli", "serve", "--api-port", str(api_port), "--viewer-port", str(viewer_port),
@@ -111,7 +112,7 @@ def test_the_viewer_shows_the_arena_and_robots_in_chromium(server):
         try:
             page = browser.new_page(viewport={"width": 1280, "height": 800})
             page.on("console", lambda m: console.append(m.text))
-            page.goto(f"{base}/viewer/{sid}/")
+            page.goto(f"{base}/viewer/{sid}/?token={ADMIN}")  # a controlling link: watchers have no buttons
             page.wait_for_selector("canvas", timeout=30_000)
             deadline = time.monotonic() + 30
             while not any(m.startswith("Connected!") for m in console) and time.monotonic() < deadline:
