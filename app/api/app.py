@@ -13,7 +13,7 @@ from fastapi.responses import JSONResponse
 import app as app_pkg
 from app.api.deps import Manager
 from app.api.routers import behaviours, presets, sessions, sweeps
-from app.api.schemas import Health
+from app.api.schemas import ErrorPublic, Health
 from app.api.viewer_relay import Hub, viewer_router
 from app.live.errors import Invalid, LabError
 from app.live.manager import SessionManager
@@ -29,6 +29,11 @@ def lab_error_response(_: Request, exc: Exception) -> JSONResponse:
     else:
         body = {"detail": exc.message}
     return JSONResponse(body, status_code=exc.status)
+
+
+# FastAPI answers 400 to a body it cannot decode (not UTF-8, say), before any handler: documented for all of v1
+BAD_BODY: dict[int | str, dict[str, Any]] = {
+    400: {"model": ErrorPublic, "description": "a request body that cannot be parsed (not UTF-8 JSON)"}}
 
 
 def create_app(settings: Settings | None = None, manager: SessionManager | None = None,
@@ -51,7 +56,7 @@ def create_app(settings: Settings | None = None, manager: SessionManager | None 
     api.state.sweeps = sweep_manager
     api.add_exception_handler(LabError, lab_error_response)
 
-    v1 = APIRouter(prefix="/api/v1")
+    v1 = APIRouter(prefix="/api/v1", responses=BAD_BODY)
 
     @v1.get("/healthz", response_model=Health, tags=["health"])
     def healthz(m: Manager) -> dict[str, object]:

@@ -1,0 +1,139 @@
+"""schemathesis against the app's own OpenAPI document, in process: every operation of the
+schema, a few hundred cases, checking that no answer is a 5xx, every answer's status code is
+documented, its content type is the declared one and its body matches its declared schema, and
+no request hangs (a per-request timeout).
+
+Path parameters sometimes name real things (three live sessions, their robots, barrier, fields,
+real presets and behaviours) and preset ids in bodies are sometimes real, so the deep handlers
+(step, params, robots, fields, preset load) run, not only their 404s. Seeded: CI draws the same
+cases every time.
+
+Excluded, and why: nothing from the schema. The viewer relay (`/viewer/{id}`, a websocket and
+viser's page) is not in it (the app is built with no viewer hub, viewer=False).
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+import pytest
+import schemathesis
+from hypothesis import HealthCheck, settings
+from hypothesis import strategies as st
+from schemathesis.checks import not_a_server_error
+from schemathesis.specs.openapi.checks import (
+    content_type_conformance,
+    response_schema_conformance,
+    status_code_conformance,
+)
+
+from app.api.app import create_app
+from app.settings import Settings
+
+pytestmark = pytest.mark.xdist_group("fuzz")
+
+ADMIN_TOKEN = "fuzz-admin-token-0123456789abcdef"  # 32 chars; controls every session once tokens are enforced
+HEADERS = {"Authorization": f"Bearer {ADMIN_TOKEN}"}
+REQUEST_TIMEOUT_S = 10.0  # one request longer than this is a hang
+EXAMPLES_PER_OPERATION = 30  # fuzzing phase; the examples and coverage phases add their own few cases
+SEED = 20261213
+
+SETTINGS = Settings(
+    viewer=False, admin_token=ADMIN_TOKEN, max_sessions=6, max_robots_per_session=60, max_steps_per_call=200,
+    max_speed=100.0, data_dir=Path(tempfile.mkdtemp(prefix="swarmlab-fuzz-")), sweep_workers=1,
+    max_runs_per_sweep=4, max_steps_per_run=200, max_sweeps_running=1)
+APP = create_app(SETTINGS)
+MANAGER = APP.state.manager
+
+# The live sessions a drawn "live-<i>" stands for; one with a barrier, one with fields, one with pucks.
+LIVE_PRESETS = ("lab-two-rooms", "foraging-basic", "deneubourg-sorting")
+_live: dict[int, str] = {}
+# Real values drawn for path parameters beside the fuzzer's own strings and numbers.
+REAL_PATH_VALUES: dict[str, list[Any]] = {
+    "session_id": [f"live-{i}" for i in range(len(LIVE_PRESETS))],
+    "robot_id": [0, 1, 2, 7, 29],
+    "barrier_id": ["door"],
+    "name": ["robot_density", "occupancy", "aggregation", "foraging", "random_walk"],
+    "preset_id": ["lab-two-rooms", "foraging-basic", "aggregation-strategy-1"],
+}
+# Presets a body's "preset" becomes for half the cases (random-walk has 100 robots: above the limit, a 422).
+BODY_PRESETS = ("aggregation-strategy-1", "lab-two-rooms", "foraging-basic", "deneubourg-sorting", "random-walk")
+
+OPERATIONS_SEEN: Counter[str] = Counter()
+OPERATIONS_OK: Counter[str] = Counter()
+
+schema = schemathesis.openapi.from_asgi("/openapi.json", APP, config=schemathesis.Config(seed=SEED))
+
+
+@schema.hook
+def before_generate_path_parameters(context: Any, strategy: st.SearchStrategy) -> st.SearchStrategy:
+    def aim(params: Any) -> st.SearchStrategy:
+        if not isinstance(params, dict):
+            return st.just(params)
+        return st.fixed_dictionaries({
+            k: st.one_of(st.just(v), st.sampled_from(REAL_PATH_VALUES[k])) if k in REAL_PATH_VALUES else st.just(v)
+            for k, v in params.items()})
+    return strategy.flatmap(aim)
+
+
+def live_id(i: int) -> str:
+    """The id of live session ``i``, made again (paused) if the fuzzer deleted it."""
+    sid = _live.get(i)
+    if sid is None or sid not in {s.id for s in MANAGER.list()}:
+        sid = _live[i] = MANAGER.create(LIVE_PRESETS[i], running=False).id
+    return sid
+
+
+def aim_case(case: Any) -> None:
+    """Sentinels to live ids; a body's preset to a real one for half the cases (by the drawn string)."""
+    for key, value in list(case.path_parameters.items() if case.path_parameters else ()):
+        if isinstance(value, str) and value.startswith("live-") and value[5:].isdigit():
+            case.path_parameters[key] = live_id(int(value[5:]))
+    body = case.body
+    if isinstance(body, dict) and isinstance(body.get("preset"), str) and len(body["preset"]) % 2 == 0 \
+            and "/sweeps" not in case.operation.path:
+        body["preset"] = BODY_PRESETS[len(body["preset"]) // 2 % len(BODY_PRESETS)]
+
+
+def tidy() -> None:
+    """Keep the machine quiet between cases: sessions the fuzzer created go, the live ones pause."""
+    keep = set(_live.values())
+    for s in MANAGER.list():
+        if s.id in keep:
+            s.pause()
+        else:
+            MANAGER.delete(s.id)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def live_sessions():
+    for i in range(len(LIVE_PRESETS)):
+        live_id(i)
+    start = time.perf_counter()
+    yield
+    wall = time.perf_counter() - start
+    MANAGER.close()
+    print(f"\nopenapi fuzz: {sum(OPERATIONS_SEEN.values())} cases over {len(OPERATIONS_SEEN)} operations "
+          f"in {wall:.1f} s; 2xx per operation: {dict(sorted(OPERATIONS_OK.items()))}")
+
+
+@schema.parametrize()
+@settings(max_examples=EXAMPLES_PER_OPERATION, deadline=None, derandomize=True,
+          suppress_health_check=list(HealthCheck))
+def test_the_api_answers_within_its_schema(case):
+    aim_case(case)
+    label = f"{case.method} {case.operation.path}"
+    try:
+        response = case.call_and_validate(
+            headers=HEADERS, timeout=REQUEST_TIMEOUT_S,
+            checks=[not_a_server_error, status_code_conformance, content_type_conformance,
+                    response_schema_conformance])
+    finally:
+        OPERATIONS_SEEN[label] += 1
+        tidy()
+    if 200 <= response.status_code < 300:
+        OPERATIONS_OK[label] += 1
