@@ -156,7 +156,9 @@ class FieldPublic(BaseModel):
     name: str
     nx: int
     ny: int
-    extent: tuple[float, float, float, float] = Field(description="xmin, xmax, ymin, ymax (m)")
+    # four numbers as a list, not a tuple: schemathesis 4.x mis-validates a tuple (prefixItems) that is a
+    # property of a response (it rewrites it to Draft 4's items array and checks it with a 2020-12 validator)
+    extent: Annotated[list[float], Field(min_length=4, max_length=4, description="xmin, xmax, ymin, ymax (m)")]
     values: list[list[float]] = Field(description="values[iy][ix], row 0 at ymin")
 
 

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from fastapi.testclient import TestClient
 import schemathesis
 from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
@@ -32,6 +33,7 @@ from schemathesis.specs.openapi.checks import (
 )
 
 from app.api.app import create_app
+from app.behaviours import get_behaviour
 from app.settings import Settings
 
 pytestmark = pytest.mark.xdist_group("fuzz")
@@ -88,12 +90,23 @@ def live_id(i: int) -> str:
     return sid
 
 
+def real_names(values: dict[str, Any], behaviour: str) -> dict[str, Any]:
+    """The drawn values under real parameter names of ``behaviour`` (chosen by the drawn names' lengths)."""
+    fields = sorted(get_behaviour(behaviour).Params.model_fields)
+    return {fields[len(k) % len(fields)]: v for k, v in values.items()}
+
+
 def aim_case(case: Any) -> None:
-    """Sentinels to live ids; a body's preset to a real one for half the cases (by the drawn string)."""
+    """Sentinels to live ids; a body's preset to a real one for half the cases (by the drawn string);
+    the values of a params PATCH under real parameter names, so they reach validation and the run."""
     for key, value in list(case.path_parameters.items() if case.path_parameters else ()):
         if isinstance(value, str) and value.startswith("live-") and value[5:].isdigit():
             case.path_parameters[key] = live_id(int(value[5:]))
     body = case.body
+    if case.operation.path.endswith("/params") and isinstance(body, dict) and body:
+        session = next((s for s in MANAGER.list() if s.id == case.path_parameters.get("session_id")), None)
+        if session is not None:
+            case.body = real_names(body, session.sim.behaviour.NAME)
     if isinstance(body, dict) and isinstance(body.get("preset"), str) and len(body["preset"]) % 2 == 0 \
             and "/sweeps" not in case.operation.path:
         body["preset"] = BODY_PRESETS[len(body["preset"]) // 2 % len(BODY_PRESETS)]
@@ -117,6 +130,11 @@ def live_sessions():
     yield
     wall = time.perf_counter() - start
     MANAGER.close()
+    deep = {"POST /api/v1/sessions/{session_id}/step", "GET /api/v1/sessions/{session_id}/snapshot",
+            "GET /api/v1/sessions/{session_id}/fields/{name}", "POST /api/v1/sessions/{session_id}/robots",
+            "DELETE /api/v1/sessions/{session_id}/robots/{robot_id}", "POST /api/v1/sessions/{session_id}/preset"}
+    if len(OPERATIONS_SEEN) > 20:  # the whole file ran, not a -k selection
+        assert deep <= set(OPERATIONS_OK), f"never answered 2xx: {sorted(deep - set(OPERATIONS_OK))}"
     print(f"\nopenapi fuzz: {sum(OPERATIONS_SEEN.values())} cases over {len(OPERATIONS_SEEN)} operations "
           f"in {wall:.1f} s; 2xx per operation: {dict(sorted(OPERATIONS_OK.items()))}")
 
@@ -137,3 +155,17 @@ def test_the_api_answers_within_its_schema(case):
         tidy()
     if 200 <= response.status_code < 300:
         OPERATIONS_OK[label] += 1
+
+
+def test_a_body_that_is_not_utf8_is_a_documented_400():
+    """Found by the fuzz: FastAPI answers 400 to undecodable bytes; it was in no operation's responses."""
+    with TestClient(create_app(Settings(viewer=False))) as client:
+        r = client.post("/api/v1/sessions", content=b"\xff\xfe", headers={"Content-Type": "application/json"})
+        assert r.status_code == 400 and "detail" in r.json()
+        assert "400" in client.get("/openapi.json").json()["paths"]["/api/v1/sessions"]["post"]["responses"]
+
+
+def test_a_field_extent_is_declared_as_four_numbers():
+    """Found by the fuzz: the tuple was a prefixItems schema the validator mis-read; the wire format is unchanged."""
+    extent = create_app(Settings(viewer=False)).openapi()["components"]["schemas"]["FieldPublic"]["properties"]["extent"]
+    assert extent["items"] == {"type": "number"} and extent["minItems"] == extent["maxItems"] == 4
