@@ -21,8 +21,8 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from fastapi.testclient import TestClient
 import schemathesis
+from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
 from schemathesis.checks import not_a_server_error
@@ -160,12 +160,14 @@ def test_the_api_answers_within_its_schema(case):
 def test_a_body_that_is_not_utf8_is_a_documented_400():
     """Found by the fuzz: FastAPI answers 400 to undecodable bytes; it was in no operation's responses."""
     with TestClient(create_app(Settings(viewer=False))) as client:
-        r = client.post("/api/v1/sessions", content=b"\xff\xfe", headers={"Content-Type": "application/json"})
+        r = client.post("/api/v1/sessions", content=b"{\"preset\": \"\xff\"}",
+                        headers={"Content-Type": "application/json"})
         assert r.status_code == 400 and "detail" in r.json()
         assert "400" in client.get("/openapi.json").json()["paths"]["/api/v1/sessions"]["post"]["responses"]
 
 
 def test_a_field_extent_is_declared_as_four_numbers():
     """Found by the fuzz: the tuple was a prefixItems schema the validator mis-read; the wire format is unchanged."""
-    extent = create_app(Settings(viewer=False)).openapi()["components"]["schemas"]["FieldPublic"]["properties"]["extent"]
+    schemas = create_app(Settings(viewer=False)).openapi()["components"]["schemas"]
+    extent = schemas["FieldPublic"]["properties"]["extent"]
     assert extent["items"] == {"type": "number"} and extent["minItems"] == extent["maxItems"] == 4
