@@ -3,11 +3,14 @@ and (when a viewer hub is given) the viewer pages relayed on the same port."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from typing import Any
 
 from fastapi import APIRouter, FastAPI, Request
+from fastapi.encoders import jsonable_encoder
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
 import app as app_pkg
@@ -29,6 +32,23 @@ def lab_error_response(_: Request, exc: Exception) -> JSONResponse:
     else:
         body = {"detail": exc.message}
     return JSONResponse(body, status_code=exc.status)
+
+
+def json_safe(value: Any) -> Any:
+    """NaN and infinities as strings: a 422 echoes the input, and JSON has no such numbers."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(v) for v in value]
+    return value
+
+
+def validation_error_response(_: Request, exc: Exception) -> JSONResponse:
+    """FastAPI's own 422, whose echoed input could hold a NaN a body sent (it answered 500 then)."""
+    assert isinstance(exc, RequestValidationError)
+    return JSONResponse({"detail": json_safe(jsonable_encoder(exc.errors()))}, status_code=422)
 
 
 # FastAPI answers 400 to a body it cannot decode (not UTF-8, say), before any handler: documented for all of v1
@@ -55,6 +75,7 @@ def create_app(settings: Settings | None = None, manager: SessionManager | None 
     api.state.manager = manager
     api.state.sweeps = sweep_manager
     api.add_exception_handler(LabError, lab_error_response)
+    api.add_exception_handler(RequestValidationError, validation_error_response)
 
     v1 = APIRouter(prefix="/api/v1", responses=BAD_BODY)
 

@@ -10,6 +10,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 Speed = Annotated[float, Field(gt=0, allow_inf_nan=False)] | Literal["max"]
 Seed = Annotated[int, Field(ge=0, lt=2**63)]
+Finite = Annotated[float, Field(allow_inf_nan=False)]  # JSON bodies may carry NaN and Infinity (Python's parser)
 
 
 class _Request(BaseModel):
@@ -108,9 +109,9 @@ class SpeedRequest(_Request):
 
 class RobotsAdd(_Request):
     count: Annotated[int, Field(ge=1)] = 1
-    positions: list[tuple[float, float]] = Field(
+    positions: list[tuple[Finite, Finite]] = Field(
         default_factory=list, description="one (x, y) in metres per robot; empty: random free places")
-    headings: list[float] = Field(default_factory=list, description="radians; empty: random")
+    headings: list[Finite] = Field(default_factory=list, description="radians; empty: random")
 
 
 class RobotsAdded(BaseModel):
