@@ -4,7 +4,7 @@ documented, its content type is the declared one and its body matches its declar
 no request hangs (a per-request timeout).
 
 Path parameters sometimes name real things (three live sessions, their robots, barrier, fields,
-real presets and behaviours) and preset ids in bodies are sometimes real, so the deep handlers
+a finished sweep, real presets and behaviours) and preset ids in bodies are sometimes real, so the deep handlers
 (step, params, robots, fields, preset load) run, not only their 404s. Seeded: CI draws the same
 cases every time.
 
@@ -35,6 +35,7 @@ from schemathesis.specs.openapi.checks import (
 from app.api.app import create_app
 from app.behaviours import get_behaviour
 from app.settings import Settings
+from app.sweeps.spec import SweepRequest
 
 pytestmark = pytest.mark.xdist_group("fuzz")
 
@@ -61,14 +62,35 @@ REAL_PATH_VALUES: dict[str, list[Any]] = {
     "barrier_id": ["door"],
     "name": ["robot_density", "occupancy", "aggregation", "foraging", "random_walk"],
     "preset_id": ["lab-two-rooms", "foraging-basic", "aggregation-strategy-1"],
+    "sweep_id": ["sweep-0"],
 }
+# The finished sweep "sweep-0" stands for: two short runs, so results.csv and plot.png draw real ones.
+SWEEP = SweepRequest(preset="aggregation-strategy-1", grid={"robots": [5, 8]}, seeds=1, steps=50, metrics_every=10)
+_sweep: list[str] = []
 # Presets a body's "preset" becomes for half the cases (random-walk has 100 robots: above the limit, a 422).
 BODY_PRESETS = ("aggregation-strategy-1", "lab-two-rooms", "foraging-basic", "deneubourg-sorting", "random-walk")
 
 OPERATIONS_SEEN: Counter[str] = Counter()
 OPERATIONS_OK: Counter[str] = Counter()
 
-schema = schemathesis.openapi.from_asgi("/openapi.json", APP, config=schemathesis.Config(seed=SEED))
+
+
+class WithoutLifespan:
+    """The app as the fuzzer reaches it. schemathesis ends and restarts an ASGI app's lifespan around every
+    test, which would close every session and the sweep store each time (a real server runs it once); here
+    the module's fixture holds the sessions and closes the managers once. Refusing the lifespan scope before
+    reading a message is how an app says it has none."""
+
+    def __init__(self, app: Any) -> None:
+        self.app = app
+
+    async def __call__(self, scope: dict[str, Any], receive: Any, send: Any) -> None:
+        if scope["type"] == "lifespan":
+            raise RuntimeError("the test module runs the lifespan's work itself")
+        await self.app(scope, receive, send)
+
+
+schema = schemathesis.openapi.from_asgi("/openapi.json", WithoutLifespan(APP), config=schemathesis.Config(seed=SEED))
 
 
 @schema.hook
@@ -97,11 +119,13 @@ def real_names(values: dict[str, Any], behaviour: str) -> dict[str, Any]:
 
 
 def aim_case(case: Any) -> None:
-    """Sentinels to live ids; a body's preset to a real one for half the cases (by the drawn string);
-    the values of a params PATCH under real parameter names, so they reach validation and the run."""
+    """Sentinels to live ids; a body's preset to a real one for half the cases (by the drawn string),
+    a robot count to a few; the values of a params PATCH under real names, so they reach validation."""
     for key, value in list(case.path_parameters.items() if case.path_parameters else ()):
         if isinstance(value, str) and value.startswith("live-") and value[5:].isdigit():
             case.path_parameters[key] = live_id(int(value[5:]))
+        elif value == "sweep-0" and _sweep:
+            case.path_parameters[key] = _sweep[0]
     body = case.body
     if case.operation.path.endswith("/params") and isinstance(body, dict) and body:
         session = next((s for s in MANAGER.list() if s.id == case.path_parameters.get("session_id")), None)
@@ -110,6 +134,10 @@ def aim_case(case: Any) -> None:
     if isinstance(body, dict) and isinstance(body.get("preset"), str) and len(body["preset"]) % 2 == 0 \
             and "/sweeps" not in case.operation.path:
         body["preset"] = BODY_PRESETS[len(body["preset"]) // 2 % len(BODY_PRESETS)]
+    if case.operation.path.endswith("/robots") and isinstance(body, dict) and isinstance(body.get("count"), int) \
+            and body["count"] % 2 == 0:  # half the adds: a few robots at random places, within the robot limit
+        body["count"] = 1 + body["count"] % 4
+        body.pop("positions", None)
 
 
 def tidy() -> None:
@@ -124,15 +152,23 @@ def tidy() -> None:
 
 @pytest.fixture(scope="module", autouse=True)
 def live_sessions():
+    start = time.perf_counter()
     for i in range(len(LIVE_PRESETS)):
         live_id(i)
-    start = time.perf_counter()
+    sweeps = APP.state.sweeps
+    _sweep.append(sweeps.create(SWEEP))
+    end = time.monotonic() + 60
+    while sweeps.info(_sweep[0])["state"] == "running" and time.monotonic() < end:
+        time.sleep(0.1)
+    assert sweeps.info(_sweep[0])["state"] == "done", sweeps.info(_sweep[0])
     yield
     wall = time.perf_counter() - start
     MANAGER.close()
+    APP.state.sweeps.close()
     deep = {"POST /api/v1/sessions/{session_id}/step", "GET /api/v1/sessions/{session_id}/snapshot",
             "GET /api/v1/sessions/{session_id}/fields/{name}", "POST /api/v1/sessions/{session_id}/robots",
-            "DELETE /api/v1/sessions/{session_id}/robots/{robot_id}", "POST /api/v1/sessions/{session_id}/preset"}
+            "DELETE /api/v1/sessions/{session_id}/robots/{robot_id}", "POST /api/v1/sessions/{session_id}/preset",
+            "GET /api/v1/sweeps/{sweep_id}/plot.png", "GET /api/v1/sweeps/{sweep_id}/results.csv"}
     if len(OPERATIONS_SEEN) > 20:  # the whole file ran, not a -k selection
         assert deep <= set(OPERATIONS_OK), f"never answered 2xx: {sorted(deep - set(OPERATIONS_OK))}"
     print(f"\nopenapi fuzz: {sum(OPERATIONS_SEEN.values())} cases over {len(OPERATIONS_SEEN)} operations "
