@@ -60,14 +60,14 @@ REAL_PATH_VALUES: dict[str, list[Any]] = {
     "session_id": [f"live-{i}" for i in range(len(LIVE_PRESETS))],
     "robot_id": [0, 1, 2, 7, 29],
     "barrier_id": ["door"],
-    "name": ["robot_density", "occupancy", "aggregation", "foraging", "random_walk"],
+    "name": ["robot_density", "robot_density", "aggregation", "foraging"],  # a field, behaviours
     "preset_id": ["lab-two-rooms", "foraging-basic", "aggregation-strategy-1"],
     "sweep_id": ["sweep-0"],
 }
 # The finished sweep "sweep-0" stands for: two short runs, so results.csv and plot.png draw real ones.
 SWEEP = SweepRequest(preset="aggregation-strategy-1", grid={"robots": [5, 8]}, seeds=1, steps=50, metrics_every=10)
 _sweep: list[str] = []
-# Presets a body's "preset" becomes for half the cases (random-walk has 100 robots: above the limit, a 422).
+# Presets a body's "preset" becomes for 2 cases in 3 (random-walk has 100 robots: above the limit, a 422).
 BODY_PRESETS = ("aggregation-strategy-1", "lab-two-rooms", "foraging-basic", "deneubourg-sorting", "random-walk")
 
 OPERATIONS_SEEN: Counter[str] = Counter()
@@ -95,11 +95,14 @@ schema = schemathesis.openapi.from_asgi("/openapi.json", WithoutLifespan(APP), c
 
 @schema.hook
 def before_generate_path_parameters(context: Any, strategy: st.SearchStrategy) -> st.SearchStrategy:
+    def real(name: str) -> st.SearchStrategy:
+        return st.sampled_from(REAL_PATH_VALUES[name])
+
     def aim(params: Any) -> st.SearchStrategy:
         if not isinstance(params, dict):
             return st.just(params)
         return st.fixed_dictionaries({
-            k: st.one_of(st.just(v), st.sampled_from(REAL_PATH_VALUES[k])) if k in REAL_PATH_VALUES else st.just(v)
+            k: st.one_of(st.just(v), real(k), real(k)) if k in REAL_PATH_VALUES else st.just(v)  # real: 2 in 3
             for k, v in params.items()})
     return strategy.flatmap(aim)
 
@@ -119,7 +122,7 @@ def real_names(values: dict[str, Any], behaviour: str) -> dict[str, Any]:
 
 
 def aim_case(case: Any) -> None:
-    """Sentinels to live ids; a body's preset to a real one for half the cases (by the drawn string),
+    """Sentinels to live ids; a body's preset to a real one for 2 cases in 3 (by the drawn string),
     a robot count to a few; the values of a params PATCH under real names, so they reach validation."""
     for key, value in list(case.path_parameters.items() if case.path_parameters else ()):
         if isinstance(value, str) and value.startswith("live-") and value[5:].isdigit():
@@ -131,9 +134,12 @@ def aim_case(case: Any) -> None:
         session = next((s for s in MANAGER.list() if s.id == case.path_parameters.get("session_id")), None)
         if session is not None:
             case.body = real_names(body, session.sim.behaviour.NAME)
-    if isinstance(body, dict) and isinstance(body.get("preset"), str) and len(body["preset"]) % 2 == 0 \
-            and "/sweeps" not in case.operation.path:
-        body["preset"] = BODY_PRESETS[len(body["preset"]) // 2 % len(BODY_PRESETS)]
+    preset = body.get("preset") if isinstance(body, dict) else None
+    if isinstance(preset, str) and len(preset) % 3 != 2 and "/sweeps" not in case.operation.path:
+        body["preset"] = BODY_PRESETS[len(preset) % len(BODY_PRESETS)]
+        if len(preset) % 3 == 0:  # half of these: the preset as it is, so the load itself runs
+            body.pop("params", None)
+            body.pop("robots", None)
     if case.operation.path.endswith("/robots") and isinstance(body, dict) and isinstance(body.get("count"), int) \
             and body["count"] % 2 == 0:  # half the adds: a few robots at random places, within the robot limit
         body["count"] = 1 + body["count"] % 4
@@ -168,7 +174,8 @@ def live_sessions():
     deep = {"POST /api/v1/sessions/{session_id}/step", "GET /api/v1/sessions/{session_id}/snapshot",
             "GET /api/v1/sessions/{session_id}/fields/{name}", "POST /api/v1/sessions/{session_id}/robots",
             "DELETE /api/v1/sessions/{session_id}/robots/{robot_id}", "POST /api/v1/sessions/{session_id}/preset",
-            "GET /api/v1/sweeps/{sweep_id}/plot.png", "GET /api/v1/sweeps/{sweep_id}/results.csv"}
+            "GET /api/v1/sweeps/{sweep_id}/plot.png", "GET /api/v1/sweeps/{sweep_id}/results.csv",
+            "POST /api/v1/sessions"}
     if len(OPERATIONS_SEEN) > 20:  # the whole file ran, not a -k selection
         assert deep <= set(OPERATIONS_OK), f"never answered 2xx: {sorted(deep - set(OPERATIONS_OK))}"
     print(f"\nopenapi fuzz: {sum(OPERATIONS_SEEN.values())} cases over {len(OPERATIONS_SEEN)} operations "
@@ -207,3 +214,10 @@ def test_a_field_extent_is_declared_as_four_numbers():
     schemas = create_app(Settings(viewer=False)).openapi()["components"]["schemas"]
     extent = schemas["FieldPublic"]["properties"]["extent"]
     assert extent["items"] == {"type": "number"} and extent["minItems"] == extent["maxItems"] == 4
+
+
+def test_the_sweep_downloads_declare_their_content_types():
+    """Found by the fuzz's review: the CSV and PNG answers declared no content type, so nothing was checked."""
+    paths = create_app(Settings(viewer=False)).openapi()["paths"]
+    assert "text/csv" in paths["/api/v1/sweeps/{sweep_id}/results.csv"]["get"]["responses"]["200"]["content"]
+    assert "image/png" in paths["/api/v1/sweeps/{sweep_id}/plot.png"]["get"]["responses"]["200"]["content"]

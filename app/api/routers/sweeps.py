@@ -58,7 +58,8 @@ def cancel_sweep(sweep_id: str, sweeps: Sweeps) -> Response:
     return Response(status_code=status.HTTP_204_NO_CONTENT)
 
 
-@router.get("/{sweep_id}/results.csv", response_class=Response, responses=NOT_FOUND)
+@router.get("/{sweep_id}/results.csv", response_class=Response, responses={
+    **NOT_FOUND, 200: {"content": {"text/csv": {}}, "description": "the runs, series or summary as CSV"}})
 def results(sweep_id: str, sweeps: Sweeps,
             kind: Annotated[Literal["runs", "series", "summary"], Query(
                 description="runs: one row per run; series: long-format time series; "
@@ -70,7 +71,8 @@ def results(sweep_id: str, sweeps: Sweeps,
                     headers={"Content-Disposition": f'attachment; filename="sweep-{sweep_id}-{kind}.csv"'})
 
 
-@router.get("/{sweep_id}/plot.png", response_class=Response, responses=NOT_FOUND)
+@router.get("/{sweep_id}/plot.png", response_class=Response, responses={
+    **NOT_FOUND, 200: {"content": {"image/png": {}}, "description": "the plot as a PNG image"}})
 def plot(sweep_id: str, sweeps: Sweeps,
          metric: Annotated[str | None, Query(description="a final metric (default: the ready sweep's)")] = None,
          param: Annotated[str | None, Query(description="grid parameter on the x axis (default: the first)")] = None,
