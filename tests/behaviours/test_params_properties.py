@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import warnings
 from functools import cache
 from typing import Any, Literal, get_args, get_origin
@@ -40,7 +41,8 @@ from app.settings import Settings
 BEHAVIOURS = sorted(registry())
 STEPS = 200
 MAX_ROBOTS = 20
-RUN_EXAMPLES = 8  # simulating examples per behaviour (~0.2 s each)
+# simulating examples per behaviour (~0.2 s each); SWARMLAB_PROPERTY_EXAMPLES=50 for a deeper local search
+RUN_EXAMPLES = int(os.environ.get("SWARMLAB_PROPERTY_EXAMPLES", "8"))
 MIN_RUNS = 4  # of them, at least this many must validate and run (cross-field rules reject some)
 REJECT_EXAMPLES = 40  # validation only: cheap
 API_EXAMPLES = 10  # a PATCH each
