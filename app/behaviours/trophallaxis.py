@@ -208,10 +208,10 @@ def exchange(x: np.ndarray, pairs: Pairs, D: np.ndarray | float, n: int) -> np.n
     """The change of ``x`` (N,) or (N, C) by the pairwise exchange of eq. 12.4:
     in every unordered pair the richer robot gives the fraction w of the
     difference, w = min(D, 1 / (1 + max(deg_a, deg_b))). Sums to zero."""
+    if pairs.count == 0 or n == 0:  # before the reshape: (0, -1) is ambiguous for an empty swarm
+        return np.zeros(x.shape)
     x2d = x.reshape(n, -1)
     out = np.zeros_like(x2d, dtype=float)
-    if pairs.count == 0 or n == 0:
-        return out.reshape(x.shape)
     a, b, cap = exchange_pairs(pairs, n)
     d = np.broadcast_to(np.asarray(D, dtype=float), (x2d.shape[1],))
     for col in range(x2d.shape[1]):  # one per nectar, not per robot
