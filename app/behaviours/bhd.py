@@ -53,7 +53,9 @@ STATE_LEDS = (GREEN, YELLOW, RED, BLUE)
 
 
 class BHDParams(PuckMetricParams):
-    speed: Annotated[float, Field(gt=0, le=1, description="Wheel speed as a fraction of the model's top speed")] = 1.0
+    # ge 0.01, not gt 0: a turn lasts angle / (turn rate x dt) steps, and a vanishing speed made that inf
+    speed: Annotated[float, Field(ge=0.01, le=1, description=(
+        "Wheel speed as a fraction of the model's top speed"))] = 1.0
     avoid_threshold: Annotated[float, Field(ge=0, le=1, description=(
         "IR reading above which an obstacle is sensed (fraction of the IR range)"))] = 0.2
     switch_force: Annotated[float, Field(gt=0, le=100, description=(

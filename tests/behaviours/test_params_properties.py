@@ -2,7 +2,8 @@
 (bounds ge/gt/le/lt, Literal choices, bools; nothing written per behaviour):
 
 - a set that validates runs 200 steps of one of the behaviour's presets (at most 20 robots)
-  without an exception and with no NaN or inf in the robots' state or the behaviour's memory;
+  without an exception, a division by zero or an invalid float operation, and with no NaN or inf
+  in the robots' state or the behaviour's memory;
 - a set with a value outside its field's rule is rejected by ``validate_params``, and by a
   params PATCH over the API, with that field named in the error's loc.
 
@@ -43,7 +44,7 @@ STEPS = 200
 MAX_ROBOTS = 20
 # simulating examples per behaviour (~0.2 s each); SWARMLAB_PROPERTY_EXAMPLES=50 for a deeper local search
 RUN_EXAMPLES = int(os.environ.get("SWARMLAB_PROPERTY_EXAMPLES", "8"))
-MIN_RUNS = 4  # of them, at least this many must validate and run (cross-field rules reject some)
+MIN_RUNS = 4  # of them, at least this many must run with drawn values left after cross-field rejections
 REJECT_EXAMPLES = 40  # validation only: cheap
 API_EXAMPLES = 10  # a PATCH each
 FUZZ = dict(deadline=None, derandomize=True, database=None, suppress_health_check=list(HealthCheck))
@@ -144,36 +145,50 @@ def assert_names_a_field(err: Invalid, params: type[BaseModel], expected: str | 
         assert any(f in err.message for f in params.model_fields), err.message
 
 
+def culprit(err: Invalid, overrides: dict[str, Any]) -> str:
+    """The override a rejection blames: the field in its loc, else the first one its message names."""
+    if len(err.loc) > 2 and err.loc[2] in overrides:
+        return str(err.loc[2])
+    named = sorted((err.message.find(k), k) for k in overrides if k in err.message)
+    return named[0][1] if named else next(iter(overrides))
+
+
 @pytest.mark.slow
 @pytest.mark.xdist_group("fuzz")
 @pytest.mark.parametrize("name", BEHAVIOURS)
 def test_any_valid_params_run_200_steps_with_finite_state(name):
     cls = registry()[name]
 
-    cross_field = bool(cls.Params.__pydantic_decorators__.model_validators)  # rejects some in-bounds sets
-    @settings(max_examples=RUN_EXAMPLES * (2 if cross_field else 1), **FUZZ)
+    @settings(max_examples=RUN_EXAMPLES, **FUZZ)
     @given(overrides=valid_overrides(cls.Params), preset=st.sampled_from(presets_of(name)),
            seed=st.integers(0, 2**16))
     def run(overrides, preset, seed):
-        try:
-            validate_params(cls.Params, overrides, preset.params)
-        except Invalid as e:  # a cross-field rule (ordered thresholds, capacities)
-            assert_names_a_field(e, cls.Params)
-            rejected.append(overrides)
-            return
+        # a cross-field rule (ordered thresholds, capacities) may reject in-bounds values: the rejection must
+        # name a field; then the named (or first mentioned) field is dropped and the rest tried again
+        while True:
+            try:
+                validate_params(cls.Params, overrides, preset.params)
+                break
+            except Invalid as e:
+                assert_names_a_field(e, cls.Params)
+                rejected.append(dict(overrides))
+                overrides = {k: v for k, v in overrides.items() if k != culprit(e, overrides)}
         ran.append(overrides)
         sim = build_simulation(preset, seed=seed, robots=min(preset.world.robots, MAX_ROBOTS), overrides=overrides)
-        for step in range(STEPS):
-            sim.step()
-            if step % 50 == 49 or step == STEPS - 1:
-                bad = non_finite(sim)
-                assert not bad, f"{name} {preset.id} {overrides}: non-finite {bad} at step {sim.step_count}"
+        # a division by zero or a NaN made (and cast to int, where no isfinite sees it) raises; an overflow
+        # that is clipped right after (a ratio to a tiny positive bound) is allowed
+        with np.errstate(divide="raise", invalid="raise"):
+            for step in range(STEPS):
+                sim.step()
+                if step % 50 == 49 or step == STEPS - 1:
+                    bad = non_finite(sim)
+                    assert not bad, f"{name} {preset.id} {overrides}: non-finite {bad} at step {sim.step_count}"
 
     ran: list[dict[str, Any]] = []
     rejected: list[dict[str, Any]] = []
     run()
-    print(f"{name}: {len(ran)} ran, {len(rejected)} rejected by a cross-field rule")
-    assert len(ran) >= MIN_RUNS, f"only {len(ran)} of the drawn sets validated ({len(rejected)} rejected)"
+    print(f"{name}: {len(ran)} ran, {len(rejected)} rejections by a cross-field rule on the way")
+    assert sum(bool(o) for o in ran) >= MIN_RUNS, f"only {len(ran)} sets kept a drawn value"
 
 
 @pytest.mark.xdist_group("fuzz")
@@ -224,3 +239,16 @@ def test_a_params_patch_outside_a_field_rule_is_a_422_naming_the_field(client, n
         assert client.get(f"/api/v1/sessions/{sid}").json()["params"] == before  # nothing changed
     finally:
         client.delete(f"/api/v1/sessions/{sid}")
+
+
+def test_bhd_with_the_slowest_valid_speed_turns_a_finite_number_of_steps():
+    """Found by the deep property search: speed 5e-324 validated, and a turn lasted angle / 0 steps."""
+    with pytest.raises(Invalid) as err:
+        validate_params(registry()["bhd"].Params, {"speed": 5e-324})
+    assert err.value.loc == ("body", "params", "speed")
+    preset = presets_of("bhd")[0]
+    sim = build_simulation(preset, overrides={"speed": 0.01})
+    with np.errstate(divide="raise", invalid="raise"):
+        for _ in range(STEPS):
+            sim.step()
+    assert (sim.mem.turn_left >= 0).all() and (sim.mem.turn_left < 10**6).all()
