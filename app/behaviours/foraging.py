@@ -103,7 +103,8 @@ class ForagingParams(BehaviourParams):
     regrow_time: Annotated[float, Field(ge=0, le=1e5, description=(
         "Mean time (s) for a missing item to grow back in the annulus (each with probability dt/regrow_time "
         "per step); 0: at once"))] = 0.0
-    density_area: Annotated[float, Field(gt=0, le=100, description=(
+    # ge 1e-4, not gt 0: the food target divides by it, and 5e-324 made it inf (round() raised)
+    density_area: Annotated[float, Field(ge=1e-4, le=100, description=(
         "Area (m²) the density counts items in: target items = round(density * annulus area / density_area)"))] = 0.01
     # energy (eqs. 12.1-12.3)
     A: Annotated[float, Field(ge=0, le=1000, description="Energy per second spent out of the nest (units/s)")] = 1.0

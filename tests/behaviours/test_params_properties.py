@@ -252,3 +252,14 @@ def test_bhd_with_the_slowest_valid_speed_turns_a_finite_number_of_steps():
         for _ in range(STEPS):
             sim.step()
     assert (sim.mem.turn_left >= 0).all() and (sim.mem.turn_left < 10**6).all()
+
+
+def test_foraging_with_the_smallest_valid_density_area_has_a_finite_food_target():
+    """Found by the deep property search: density_area 5e-324 validated, and the food target was inf."""
+    with pytest.raises(Invalid) as err:
+        validate_params(registry()["foraging"].Params, {"density_area": 5e-324})
+    assert err.value.loc == ("body", "params", "density_area")
+    sim = build_simulation(presets_of("foraging")[0], overrides={"density_area": 1e-4, "density": 1.0})
+    for _ in range(20):
+        sim.step()
+    assert math.isfinite(sim.behaviour.metrics(sim, sim.mem, sim.params)["food_target"])
