@@ -3,11 +3,14 @@ and (when a viewer hub is given) the viewer pages relayed on the same port."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from typing import Any
 
 from fastapi import APIRouter, FastAPI, Request
+from fastapi.encoders import jsonable_encoder
+from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse
 
@@ -15,7 +18,7 @@ import app as app_pkg
 from app.api.deps import Manager
 from app.api.limits import BodyLimit
 from app.api.routers import behaviours, presets, sessions, sweeps
-from app.api.schemas import Health
+from app.api.schemas import ErrorPublic, Health
 from app.api.viewer_relay import Hub, viewer_router
 from app.live.errors import Invalid, LabError, Unauthorised
 from app.live.manager import SessionManager
@@ -32,6 +35,28 @@ def lab_error_response(_: Request, exc: Exception) -> JSONResponse:
         body = {"detail": exc.message}
     headers = {"WWW-Authenticate": "Bearer"} if isinstance(exc, Unauthorised) else None
     return JSONResponse(body, status_code=exc.status, headers=headers)
+
+
+def json_safe(value: Any) -> Any:
+    """NaN and infinities as strings: a 422 echoes the input, and JSON has no such numbers."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(v) for v in value]
+    return value
+
+
+def validation_error_response(_: Request, exc: Exception) -> JSONResponse:
+    """FastAPI's own 422, whose echoed input could hold a NaN a body sent (it answered 500 then)."""
+    assert isinstance(exc, RequestValidationError)
+    return JSONResponse({"detail": json_safe(jsonable_encoder(exc.errors()))}, status_code=422)
+
+
+# FastAPI answers 400 to a body it cannot decode (not UTF-8, say), before any handler: documented for all of v1
+BAD_BODY: dict[int | str, dict[str, Any]] = {
+    400: {"model": ErrorPublic, "description": "a request body that cannot be parsed (not UTF-8 JSON)"}}
 
 
 def create_app(settings: Settings | None = None, manager: SessionManager | None = None,
@@ -58,8 +83,9 @@ def create_app(settings: Settings | None = None, manager: SessionManager | None 
         api.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_credentials=False,
                            allow_methods=["GET", "POST", "PUT", "PATCH", "DELETE"],
                            allow_headers=["Authorization", "Content-Type"])
+    api.add_exception_handler(RequestValidationError, validation_error_response)
 
-    v1 = APIRouter(prefix="/api/v1")
+    v1 = APIRouter(prefix="/api/v1", responses=BAD_BODY)
 
     @v1.get("/healthz", response_model=Health, tags=["health"])
     def healthz(m: Manager) -> dict[str, object]:

@@ -13,6 +13,7 @@ from app.presets import SLUG
 Speed = Annotated[float, Field(gt=0, allow_inf_nan=False)] | Literal["max"]
 Seed = Annotated[int, Field(ge=0, lt=2**63)]
 PresetId = Annotated[str, Field(pattern=SLUG, description="preset id (GET /presets): a-z, 0-9 and '-', at most 64")]
+Finite = Annotated[float, Field(allow_inf_nan=False)]  # JSON bodies may carry NaN and Infinity (Python's parser)
 
 
 class _Request(BaseModel):
@@ -131,9 +132,9 @@ class SpeedRequest(_Request):
 
 class RobotsAdd(_Request):
     count: Annotated[int, Field(ge=1)] = 1
-    positions: list[tuple[float, float]] = Field(
+    positions: list[tuple[Finite, Finite]] = Field(
         default_factory=list, description="one (x, y) in metres per robot; empty: random free places")
-    headings: list[float] = Field(default_factory=list, description="radians; empty: random")
+    headings: list[Finite] = Field(default_factory=list, description="radians; empty: random")
 
 
 class RobotsAdded(BaseModel):
@@ -179,7 +180,9 @@ class FieldPublic(BaseModel):
     name: str
     nx: int
     ny: int
-    extent: tuple[float, float, float, float] = Field(description="xmin, xmax, ymin, ymax (m)")
+    # four numbers as a list, not a tuple: schemathesis 4.x mis-validates a tuple (prefixItems) that is a
+    # property of a response (it rewrites it to Draft 4's items array and checks it with a 2020-12 validator)
+    extent: Annotated[list[float], Field(min_length=4, max_length=4, description="xmin, xmax, ymin, ymax (m)")]
     values: list[list[float]] = Field(description="values[iy][ix], row 0 at ymin")
 
 

@@ -84,7 +84,9 @@ def cancel_sweep(sweep_id: str, sweeps: Sweeps, token: ControlTokenDep) -> Respo
     return Response(status_code=status.HTTP_204_NO_CONTENT)
 
 
-@router.get("/{sweep_id}/results.csv", response_class=Response, responses=READ, openapi_extra=OPTIONAL_AUTH)
+@router.get("/{sweep_id}/results.csv", response_class=Response, responses={
+    **READ, 200: {"content": {"text/csv": {}}, "description": "the runs, series or summary as CSV"}},
+    openapi_extra=OPTIONAL_AUTH)
 def results(sweep_id: ReadableSweep, sweeps: Sweeps,
             kind: Annotated[Literal["runs", "series", "summary"], Query(
                 description="runs: one row per run; series: long-format time series; "
@@ -96,7 +98,9 @@ def results(sweep_id: ReadableSweep, sweeps: Sweeps,
                     headers={"Content-Disposition": f'attachment; filename="sweep-{sweep_id}-{kind}.csv"'})
 
 
-@router.get("/{sweep_id}/plot.png", response_class=Response, responses=READ, openapi_extra=OPTIONAL_AUTH)
+@router.get("/{sweep_id}/plot.png", response_class=Response, responses={
+    **READ, 200: {"content": {"image/png": {}}, "description": "the plot as a PNG image"}},
+    openapi_extra=OPTIONAL_AUTH)
 def plot(sweep_id: ReadableSweep, sweeps: Sweeps,
          metric: Annotated[str | None, Query(description="a final metric (default: the ready sweep's)")] = None,
          param: Annotated[str | None, Query(description="grid parameter on the x axis (default: the first)")] = None,
