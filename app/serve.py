@@ -9,8 +9,11 @@ listens on loopback only.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import logging
+import signal
 import socket
+from collections.abc import Iterator
 from typing import Any
 
 import uvicorn
@@ -35,6 +38,16 @@ def create_viewer_app(manager: SessionManager, hub: ViewerHub) -> FastAPI:
 
     app.include_router(viewer_router(hub, manager))
     return app
+
+
+class _Server(uvicorn.Server):
+    """A uvicorn server that leaves signals to ``serve``: uvicorn's own handler re-raises SIGTERM
+    after its shutdown, and with two servers the second re-raise hit the default action and
+    killed the process (exit -15) before the finally below could close sweeps and sessions."""
+
+    @contextlib.contextmanager
+    def capture_signals(self) -> Iterator[None]:
+        yield
 
 
 class PortInUse(Exception):
@@ -68,7 +81,7 @@ def serve(settings: Settings, preset: str | None, speed: float | str | None = No
     if hub is not None and settings.viewer_port != settings.api_port:
         configs.append(uvicorn.Config(create_viewer_app(manager, hub), host=settings.host,
                                       port=settings.viewer_port, log_level="warning"))
-    servers = [uvicorn.Server(c) for c in configs]
+    servers = [_Server(c) for c in configs]
     shown = "localhost" if settings.host in ("0.0.0.0", "127.0.0.1") else settings.host
     base = f"http://{shown}:{settings.api_port}"
     print(f"Swarm Lab API:    {base}/api/v1   (docs: {base}/docs)", flush=True)
@@ -78,6 +91,13 @@ def serve(settings: Settings, preset: str | None, speed: float | str | None = No
             f"   (also http://{shown}:{settings.viewer_port}{where})" if len(servers) > 1 else ""), flush=True)
 
     async def run_all() -> None:
+        def stop() -> None:  # SIGTERM or Ctrl-C: both servers shut down; a second Ctrl-C forces it
+            for s in servers:
+                s.force_exit = s.should_exit
+                s.should_exit = True
+        loop = asyncio.get_running_loop()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(sig, stop)
         await asyncio.gather(*(s.serve() for s in servers))
 
     try:
