@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from app.presets import MAX_STEPS, PresetError, build_simulation, format_validation_error, list_presets, load_preset
+from app.sim.atomic import write_text_atomic
 
 EXIT_USAGE = 2
 
@@ -147,11 +148,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             runs = run_inline(spec, backend, bar)
     wall = time.perf_counter() - t0
     grid = list(spec.grid)
-    Path(args.out).write_text(runs_csv(grid, runs))
+    # whole files or none: an interrupted sweep never leaves a truncated CSV (app/sim/atomic.py)
+    write_text_atomic(args.out, runs_csv(grid, runs))
     if args.series_out:
-        Path(args.series_out).write_text(series_csv(grid, runs))
+        write_text_atomic(args.series_out, series_csv(grid, runs))
     if args.summary_out:
-        Path(args.summary_out).write_text(summary_csv(grid, runs))
+        write_text_atomic(args.summary_out, summary_csv(grid, runs))
     if args.plot:
         from app.sweeps.plot import PlotError, choose, plot
 

@@ -74,6 +74,7 @@ class SoakConfig:
     patch_every_s: float = 5.0  # PATCH params of each session
     patch_param: str = "p_leave"
     patch_values: tuple[float, float] = (1.0, 0.95)
+    viewers: int | None = None  # viewer clients, on the first sessions (default: one per session)
     frame_rate: float | None = None  # the server's SWARMLAB_FRAME_RATE (default: its own, 30)
     max_growth: float = 10.0  # percent of RSS after the warm-up
 
@@ -118,6 +119,18 @@ def rss_bytes(pid: int) -> int:
     return total
 
 
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process and its children."""
+    total = 0.0
+    with contextlib.suppress(psutil.NoSuchProcess):
+        proc = psutil.Process(pid)
+        for p in [proc, *proc.children(recursive=True)]:
+            with contextlib.suppress(psutil.NoSuchProcess):
+                t = p.cpu_times()
+                total += t.user + t.system
+    return total
+
+
 def percentile(values: list[float], q: float) -> float | None:
     if not values:
         return None
@@ -158,6 +171,9 @@ class Server:
 
     def rss(self) -> int:
         return rss_bytes(self.proc.pid)
+
+    def cpu(self) -> float:
+        return cpu_seconds(self.proc.pid)
 
     def stop(self, timeout: float = 20.0) -> None:
         """SIGTERM, as a service manager stops it; SIGKILL the group if it hangs."""
@@ -351,6 +367,7 @@ def run_soak(cfg: SoakConfig, log: Any = print) -> dict[str, Any]:
         rest = Rest()
         rss_series: list[tuple[float, int]] = []
         rss_start = rss_end = 0
+        cpu_start = cpu_end = 0.0
         t0 = time.monotonic()
         try:
             server.wait_up()
@@ -358,7 +375,8 @@ def run_soak(cfg: SoakConfig, log: Any = print) -> dict[str, Any]:
             log(f"server up, {len(sessions)} sessions of {cfg.robots} robots ({cfg.preset}, speed {cfg.speed:g}) "
                 f"in {time.monotonic() - t0:.1f} s; running {cfg.run_s:.0f} s, warm-up {cfg.warmup:.0f} s")
             ws_base = f"ws://127.0.0.1:{server.api_port}/viewer"
-            viewers = Viewers({sid: f"{ws_base}/{sid}" for sid in sessions})
+            watched = list(sessions)[:cfg.sessions if cfg.viewers is None else cfg.viewers]
+            viewers = Viewers({sid: f"{ws_base}/{sid}" for sid in watched})
 
             t_start = time.monotonic()
             t_measure, t_end = t_start + cfg.warmup, t_start + cfg.run_s
@@ -371,11 +389,11 @@ def run_soak(cfg: SoakConfig, log: Any = print) -> dict[str, Any]:
                              for i, (sid, h) in enumerate(sessions.items())]
 
                     async def sample_rss() -> None:
-                        nonlocal rss_start
+                        nonlocal rss_start, cpu_start
                         await asyncio.sleep(max(0.0, t_measure - time.monotonic()))
                         assert viewers is not None
                         viewers.measuring.set()
-                        rss_start = server.rss()
+                        rss_start, cpu_start = server.rss(), server.cpu()
                         rss_series.append((round(time.monotonic() - t_start, 1), rss_start))
                         log(f"warm-up done: RSS {rss_start / 2**20:.1f} MiB")
                         while time.monotonic() < t_end - 5:
@@ -384,7 +402,7 @@ def run_soak(cfg: SoakConfig, log: Any = print) -> dict[str, Any]:
                     await asyncio.gather(*polls, sample_rss())
 
             asyncio.run(main())
-            rss_end = server.rss()
+            rss_end, cpu_end = server.rss(), server.cpu()
             rss_series.append((round(time.monotonic() - t_start, 1), rss_end))
             measured_s = time.monotonic() - t_measure
         finally:
@@ -457,6 +475,7 @@ def run_soak(cfg: SoakConfig, log: Any = print) -> dict[str, Any]:
                     "series": [(t, round(b / 2**20, 1)) for t, b in rss_series]},
         "sigterm": {"exit_code": server.exit_code,
                     "stop_s": None if server.stop_s is None else round(server.stop_s, 2)},
+        "server_cores": round((cpu_end - cpu_start) / measured_s, 2) if measured_s > 0 else None,
         "load_average": [round(x, 2) for x in load],
         "cpu_count": os.cpu_count(),
     }
@@ -483,6 +502,7 @@ def table(fig: dict[str, Any]) -> str:
         ("server RSS", f"{rss['start']} MiB after warm-up -> {rss['end']} MiB at the end "
                        f"({rss['growth_pct']}%, limit {c['max_growth']:g}%)"),
         ("SIGTERM", f"exit code {fig['sigterm']['exit_code']} in {fig['sigterm']['stop_s']} s"),
+        ("server CPU", f"{fig['server_cores']} cores while measured"),
         ("load average", f"{fig['load_average']} on {fig['cpu_count']} cores"),
     ]
     width = max(len(k) for k, _ in rows)
@@ -509,14 +529,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--patch-every", type=float, default=d.patch_every_s, help="s between PATCHes of each session")
     ap.add_argument("--patch-param", default=d.patch_param, help="the Params field the PATCHes toggle")
     ap.add_argument("--patch-values", type=float, nargs=2, default=d.patch_values)
+    ap.add_argument("--viewers", type=int, default=None, help="viewer clients (default: one per session)")
     ap.add_argument("--frame-rate", type=float, default=None, help="the server's viewer frame rate")
     ap.add_argument("--max-growth", type=float, default=d.max_growth, help="RSS growth allowed, percent")
     ap.add_argument("--json", help="write every figure to this file")
     a = ap.parse_args(argv)
     cfg = SoakConfig(minutes=a.minutes, sessions=a.sessions, robots=a.robots, preset=a.preset, speed=a.speed,
                      warmup_s=a.warmup, poll_every_s=a.poll_every, patch_every_s=a.patch_every,
-                     patch_param=a.patch_param, patch_values=tuple(a.patch_values), frame_rate=a.frame_rate,
-                     max_growth=a.max_growth)
+                     patch_param=a.patch_param, patch_values=tuple(a.patch_values), viewers=a.viewers,
+                     frame_rate=a.frame_rate, max_growth=a.max_growth)
     fig = run_soak(cfg)
     print(table(fig))
     if a.json:

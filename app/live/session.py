@@ -29,6 +29,7 @@ log = logging.getLogger(__name__)
 
 CHUNK_SECONDS = 0.02  # longest the runner holds the lock at a time
 MAX_LAG_SECONDS = 0.5  # a session that falls further behind real time x speed drops the lag
+METRIC_SAMPLES = 20_000  # sampling intervals a session keeps before halving its resolution (app/sim/recorder.py)
 
 
 @dataclass(frozen=True)
@@ -97,9 +98,11 @@ class Session:
         # checked here first so that a bad override is a 422 naming the field
         validate_params(get_behaviour(spec.preset.behaviour).Params, spec.params, spec.preset.params)
         try:
-            return build_simulation(spec.preset, seed=spec.seed, robots=spec.robots, overrides=spec.params)
+            sim = build_simulation(spec.preset, seed=spec.seed, robots=spec.robots, overrides=spec.params)
         except (PresetError, ValueError) as e:
             raise Invalid(str(e), ("body",)) from None
+        sim.recorder.cap = METRIC_SAMPLES  # a live run may be open-ended: its series stays O(cap)
+        return sim
 
     @staticmethod
     def _object_meta(sim: Simulation) -> tuple[tuple[str, ...], np.ndarray]:

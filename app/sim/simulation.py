@@ -33,6 +33,9 @@ from app.sim.spec import MAX_ROBOTS, WorldSpec
 from app.sim.swarm import Swarm
 
 COMMON_METRICS = ("robots_alive",)
+MAX_COMMAND_LOG = 10_000
+"""Live changes a run logs at most; past that the oldest half is dropped (and counted in the
+metadata), so a live session that takes changes for days keeps a bounded log."""
 
 
 @dataclass
@@ -97,6 +100,7 @@ class Simulation:
         self.step_count = 0
         self.timings = Timings()
         self.command_log: list[dict[str, Any]] = []
+        self.command_log_dropped = 0
         self._queue: deque[Command] = deque()
         self._schedule = sorted(schedule or [], key=lambda s: s.step)
         self.mem = behaviour.init(0, params, self.rng_behaviour)
@@ -219,6 +223,10 @@ class Simulation:
             self.geometry.remove_barrier(cmd.barrier_id)
             self.physics.remove_barrier(cmd.barrier_id)
         self.command_log.append(entry)
+        if len(self.command_log) > MAX_COMMAND_LOG:
+            drop = len(self.command_log) - MAX_COMMAND_LOG // 2
+            del self.command_log[:drop]
+            self.command_log_dropped += drop
         return entry
 
     # -- the loop -------------------------------------------------------
@@ -337,5 +345,6 @@ class Simulation:
             "world": self.world.model_dump(),
             "app_version": app.__version__,
             "command_log": self.command_log,
+            **({"command_log_dropped": self.command_log_dropped} if self.command_log_dropped else {}),
             **self.info.extra,
         }

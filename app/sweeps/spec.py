@@ -24,6 +24,7 @@ from app.live.errors import Invalid, NotFound, validate_params
 from app.presets import Preset, PresetError, load_preset, preset_ids
 from app.settings import Settings
 from app.sim.models import MODELS
+from app.sim.recorder import MAX_SAMPLES
 from app.sim.spec import WorldSpec
 from app.sweeps.task import RunTask
 
@@ -37,8 +38,9 @@ WORLD_FIELDS = {
 }
 """Grid names that change the world rather than the behaviour's Params."""
 
-MAX_SAMPLES_PER_RUN = 100_000
-"""Metric samples one run may keep (steps / metrics_every): every run's series is stored."""
+MAX_SAMPLES_PER_RUN = MAX_SAMPLES
+"""Metric samples one run may keep (steps / metrics_every): every run's series is stored. The
+recorder's own cap, so a sweep run's series is never thinned."""
 
 Seed = Annotated[int, Field(ge=0, lt=2**63)]
 GridValue = bool | int | float | str
