@@ -27,6 +27,7 @@ def test_a_one_minute_soak_has_no_errors_frames_for_every_viewer_and_bounded_mem
     cfg = SoakConfig(minutes=1.0, warmup_s=20.0, max_growth=MAX_GROWTH_PCT)
     fig = run_soak(cfg, log=lambda *_: None)
     report = table(fig)
+    print(report)  # the figures, with pytest -s
     assert fig["errors"] == 0, report
     viewers = fig["viewers"]
     assert viewers["clients"] == cfg.sessions and viewers["with_frames"] == cfg.sessions, report

@@ -4,6 +4,8 @@ and a Dask cluster on loopback."""
 
 from __future__ import annotations
 
+import csv
+import io
 import os
 import signal
 import socket
@@ -12,6 +14,8 @@ import sys
 import time
 from pathlib import Path
 from typing import Any
+
+import httpx
 
 from app.sweeps.task import RunTask, run_task
 
@@ -38,6 +42,38 @@ def wait_for(predicate, timeout: float = 30.0, every: float = 0.1) -> bool:
             return True
         time.sleep(every)
     return False
+
+
+def serve(data_dir, port: int, viewer_port: int | None = None) -> subprocess.Popen:
+    """``swarmlab serve`` on ``data_dir`` (API only, or with the viewer on ``viewer_port``), up and answering."""
+    env = {**os.environ, "SWARMLAB_DATA_DIR": str(data_dir), "SWARMLAB_SWEEP_WORKERS": "2"}
+    flags = ["--no-viewer"] if viewer_port is None else ["--viewer-port", str(viewer_port)]
+    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", *flags, "--api-port", str(port)],
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)  # its own process group: a kill can take the pool too
+
+    def up() -> bool:
+        assert proc.poll() is None, "swarmlab serve exited early"
+        try:
+            return httpx.get(f"http://127.0.0.1:{port}/api/v1/healthz", timeout=1).status_code == 200
+        except httpx.HTTPError:
+            return False
+
+    assert wait_for(up, 60, 0.2), "swarmlab serve did not answer /healthz within 60 s"
+    return proc
+
+
+def results(api: str, sid: str) -> tuple[list[str], list[dict[str, str]]]:
+    """The header and the rows of a sweep's results.csv, as the server serves it."""
+    r = httpx.get(f"{api}/sweeps/{sid}/results.csv", timeout=10)
+    assert r.status_code == 200, r.text
+    table = csv.DictReader(io.StringIO(r.text), strict=True)
+    rows = list(table)
+    return list(table.fieldnames or []), rows
+
+
+def done_rows(api: str, sid: str) -> dict[str, dict[str, str]]:
+    return {r["run"]: r for r in results(api, sid)[1] if r["state"] == "done"}
 
 
 class DaskCluster:

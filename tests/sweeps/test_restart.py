@@ -4,50 +4,25 @@ no finished run is lost or run twice."""
 
 from __future__ import annotations
 
-import csv
-import io
 import os
 import signal
 import sqlite3
 import subprocess
-import sys
 
 import httpx
 import pytest
 
-from tests.sweeps.helpers import free_port, wait_for
+from tests.sweeps.helpers import done_rows, free_port, serve, wait_for
 
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("sweeps")]
 
 RUNS = 12
 
 
-def _serve(data_dir, port: int) -> subprocess.Popen:
-    env = {**os.environ, "SWARMLAB_DATA_DIR": str(data_dir), "SWARMLAB_SWEEP_WORKERS": "2"}
-    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--no-viewer", "--api-port", str(port)],
-                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)  # its own process group: the kill takes the pool too
-
-    def up() -> bool:
-        assert proc.poll() is None, "swarmlab serve exited early"
-        try:
-            return httpx.get(f"http://127.0.0.1:{port}/api/v1/healthz", timeout=1).status_code == 200
-        except httpx.HTTPError:
-            return False
-
-    assert wait_for(up, 60, 0.2), "swarmlab serve did not answer /healthz within 60 s"
-    return proc
-
-
-def _done_rows(api: str, sid: str) -> dict[str, dict[str, str]]:
-    table = csv.DictReader(io.StringIO(httpx.get(f"{api}/sweeps/{sid}/results.csv", timeout=10).text))
-    return {r["run"]: r for r in table if r["state"] == "done"}
-
-
 def test_a_killed_server_resumes_its_sweep_without_losing_or_repeating_a_run(tmp_path):
     port = free_port()
     api = f"http://127.0.0.1:{port}/api/v1"
-    first = _serve(tmp_path, port)
+    first = serve(tmp_path, port)
     try:
         r = httpx.post(f"{api}/sweeps", json={"preset": "random-walk", "grid": {"robots": [10, 12]},
                                               "seeds": RUNS // 2, "steps": 1500}, timeout=10)
@@ -65,14 +40,14 @@ def test_a_killed_server_resumes_its_sweep_without_losing_or_repeating_a_run(tmp
             "SELECT run_index, final, worker FROM runs WHERE sweep_id = ? AND state = 'done'", (sid,))}
     assert 3 <= len(before) < RUNS, "the kill should land mid-sweep"
 
-    second = _serve(tmp_path, port)
+    second = serve(tmp_path, port)
     try:
         listed = httpx.get(f"{api}/sweeps").json()
         assert [s["id"] for s in listed] == [sid] and listed[0]["runs_done"] >= len(before)
         assert wait_for(lambda: httpx.get(f"{api}/sweeps/{sid}").json()["state"] != "running", 90, 0.2)
         info = httpx.get(f"{api}/sweeps/{sid}").json()
         assert info["state"] == "done" and info["runs_done"] == RUNS and info["runs_failed"] == 0, info
-        after = _done_rows(api, sid)
+        after = done_rows(api, sid)
         assert sorted(after, key=int) == [str(i) for i in range(RUNS)]
     finally:
         second.terminate()
