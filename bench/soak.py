@@ -14,7 +14,10 @@ most 60 s) are not measured.
 Reported: errors (any non-2xx answer, exception, websocket drop, viewer that
 got no frames, traceback in the server's log, unclean stop), p50/p99 latency
 of GET /sessions/{id} and of the PATCH, the steps per second each session
-held against what its speed asks, frames and bytes per viewer client, the
+held against what its speed asks, websocket messages and bytes per viewer
+client (a message is one viser window: frames queued before viser's sender
+reads them are coalesced, so a session at speed 1 sends about one per
+simulation step even though its viewer frames at up to 30 Hz), the
 server's RSS (psutil: the process and its children) after the warm-up and at
 the end, and how long SIGTERM took to stop it. Exit code 1 when there were
 errors or the RSS grew more than ``--max-growth`` percent.
@@ -462,8 +465,8 @@ def run_soak(cfg: SoakConfig, log: Any = print) -> dict[str, Any]:
                         "real_time_factor_min": round(min(factor), 3) if factor else None,
                         "real_time_factor_median": round(statistics.median(factor), 3) if factor else None},
         "viewers": {"clients": len(vstats), "with_frames": sum(v.measured_messages > 0 for v in vstats),
-                    "frames_per_s_min": round(min(frames), 2) if frames else None,
-                    "frames_per_s_median": round(statistics.median(frames), 2) if frames else None,
+                    "messages_per_s_min": round(min(frames), 2) if frames else None,
+                    "messages_per_s_median": round(statistics.median(frames), 2) if frames else None,
                     "kB_per_s_min": round(min(kbps), 1) if kbps else None,
                     "kB_per_s_median": round(statistics.median(kbps), 1) if kbps else None,
                     "per_client": {v.session: {"messages": v.messages, "bytes": v.bytes,
@@ -496,7 +499,7 @@ def table(fig: dict[str, Any]) -> str:
                              f"(n={lat['patch_params']['n']})"),
         ("steps/s per session", f"min {sps['min']}, median {sps['median']} (asked {sps['asked']}; "
                                 f"real-time factor min {sps['real_time_factor_min']})"),
-        ("viewer frames/s", f"min {v['frames_per_s_min']}, median {v['frames_per_s_median']} "
+        ("viewer ws messages/s", f"min {v['messages_per_s_min']}, median {v['messages_per_s_median']} "
                             f"({v['with_frames']}/{v['clients']} clients got frames)"),
         ("viewer kB/s", f"min {v['kB_per_s_min']}, median {v['kB_per_s_median']}"),
         ("server RSS", f"{rss['start']} MiB after warm-up -> {rss['end']} MiB at the end "

@@ -4,8 +4,8 @@ PATCHes) for 60 seconds, 20 of them warm-up. Zero errors (no non-2xx, no
 exception, no websocket drop, no traceback in the server's log, SIGTERM exits
 0), frames for every viewer, and bounded memory.
 
-The memory bound: over the 40 measured seconds the server's RSS grew 0.6% and
-1.1% in two runs on this machine (see /work/notes/issue-11-soak.md); 5% leaves
+The memory bound: over the 40 measured seconds the server's RSS grew 0.63% and
+1.04% in two runs on this machine (see /work/notes/issue-11-soak.md); 5% leaves
 room for a loaded CI machine, and a leak of the kind this guards against (a
 buffer that grows with every frame or request: at 30 Hz x 30 viewers, 1 kB a
 frame is 36 MB in 40 s, ~20% of the ~185 MB server) would cross it. The 10%
