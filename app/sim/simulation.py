@@ -33,7 +33,7 @@ from app.sim.spec import MAX_ROBOTS, WorldSpec
 from app.sim.swarm import Swarm
 
 COMMON_METRICS = ("robots_alive",)
-MAX_COMMAND_LOG = 10_000
+MAX_COMMAND_LOG = 1_000
 """Live changes a run logs at most; past that the oldest half is dropped (and counted in the
 metadata), so a live session that takes changes for days keeps a bounded log."""
 
