@@ -123,6 +123,13 @@ class Session:
 
     # -- the runner -----------------------------------------------------
     @property
+    def changes(self) -> tuple[int, int, int]:
+        """Changes when anything a viewer draws may have: a step, a live change, a reset or preset load.
+        Read without the lock (three ints); a torn read only costs one extra frame."""
+        sim = self.sim
+        return self.generation, sim.step_count, len(sim.command_log) + sim.command_log_dropped
+
+    @property
     def status(self) -> str:
         if self.error is not None:
             return "failed"

@@ -23,6 +23,7 @@ from app.live.session import Session
 log = logging.getLogger(__name__)
 
 NO_FIELD = "(none)"
+PLOT_POINTS = 2000  # the live plot's resolution: 32 kB per refresh at most, whatever the session's length
 
 # top-level order of the panel; a controller's folders (ui/controls.py) slot in between
 ORDER_TITLE, ORDER_STATUS, ORDER_ACCESS, ORDER_CONTROLS, ORDER_VIEWS, ORDER_SESSIONS = 1, 2, 3, 10, 20, 30
@@ -46,6 +47,7 @@ class Panel:
         self.manager = manager
         self.field_choice = NO_FIELD
         self.metric_choice: str | None = None
+        self._plotted: tuple[object, ...] | None = None  # what the plot shows now (replot skips a repeat)
 
     # -- building -------------------------------------------------------
     def build(self) -> None:
@@ -71,6 +73,7 @@ class Panel:
                 data=(np.zeros(1), np.zeros(1)),
                 series=({"label": "time (s)"}, {"label": self.metric_choice, "stroke": "#1f5eea", "width": 2}),
                 scales={"x": {"time": False}}, aspect=1.6, order=4)
+            self._plotted = None
             download = gui.add_button("Download metrics CSV", order=5)
 
             def send(event: Any) -> None:
@@ -127,11 +130,21 @@ class Panel:
         return info
 
     def replot(self) -> None:
-        series = self.session.metrics_series()
+        """The plotted metric, sent again only when it changed, and at most PLOT_POINTS points of it:
+        a live session keeps up to 20,000 samples, and every browser gets the plot."""
         name = self.metric_choice
+        rows = self.session.sim.recorder.rows
+        key = (name, self.session.generation, len(rows), rows[-1][0] if rows else None)
+        if key == self._plotted:
+            return
+        series = self.session.metrics_series()
         if name not in series:
             return
+        self._plotted = key
         x = np.asarray(series["time_s"], dtype=float)
         y = np.asarray(series[name], dtype=float)
+        if len(x) > PLOT_POINTS:  # every k-th sample, and always the latest
+            keep = np.unique(np.r_[np.arange(0, len(x), -(-len(x) // PLOT_POINTS)), len(x) - 1])
+            x, y = x[keep], y[keep]
         self.plot.series = ({"label": "time (s)"}, {"label": name, "stroke": "#1f5eea", "width": 2})
         self.plot.data = (x, y)

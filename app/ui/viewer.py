@@ -59,6 +59,7 @@ class SessionViewer:
         self._generation: int | None = None
         self._closed = False
         self._last_slow = 0.0
+        self._framed: tuple[int, int, int] | None = None  # Session.changes at the last frame
         self._rebuild()
         self.server.scene.on_click()(self._on_click)
         self.server.on_client_connect(self._on_connect)
@@ -78,6 +79,9 @@ class SessionViewer:
         for client in self.server.get_clients().values():
             self.scene.frame_camera(client.camera)
         self._generation = snap.generation
+        # viser purges removal tombstones only when a client connects; without this every reset or
+        # preset load would leave ~30 of them in the broadcast buffer for good (tests/ui/test_viewer_buffer_bounded)
+        self.server._run_garbage_collector()
 
     def _on_connect(self, client: viser.ClientHandle) -> None:
         self.scene.frame_camera(client.camera)
@@ -88,7 +92,12 @@ class SessionViewer:
             start = time.perf_counter()
             rate = self.settings.frame_rate
             try:
-                if self.server.get_clients():
+                # frame only when the session changed (a speed-1 session steps 10 times a second, not 30)
+                # or the slow refresh is due: an unchanged frame costs the same Python time as any other
+                changes = self.session.changes
+                due = time.perf_counter() - self._last_slow > SLOW_EVERY
+                if self.server.get_clients() and (changes != self._framed or due):
+                    self._framed = changes
                     rate = self.frame()
             except Exception:  # a bad frame must not end the stream
                 log.exception("viewer %s: frame failed", self.session.id)

@@ -38,12 +38,10 @@ def test_frames_and_live_changes_do_not_grow_the_broadcast_buffer(viewed):
     assert max(sizes[150:]) <= max(sizes[:150]), f"the buffer grew: {sizes[:3]} ... {sizes[-3:]}"
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "each reset or preset load rebuilds the panel and leaves ~30 GuiRemoveMessage tombstones in viser's "
-    "broadcast buffer (measured 54 messages -> 204 after 5 resets); viser purges them only when a client "
-    "connects (ViserServer._run_garbage_collector). Fix: call it at the end of SessionViewer._rebuild "
-    "(app/ui/viewer.py, the viewer's file, not changed on this branch)"))
 def test_resets_do_not_grow_the_broadcast_buffer(viewed):
+    """Each reset rebuilds the panel and leaves ~30 removal tombstones; viser purges them only on a
+    client's connect, so the viewer runs its collector after a rebuild (54 -> 204 messages after 5
+    resets without it)."""
     session, viewer, buffer = viewed
     viewer.frame()
     first = len(buffer.message_from_id)
