@@ -1,6 +1,5 @@
 from __future__ import annotations
 
-import time
 import warnings
 
 import pytest
@@ -11,6 +10,7 @@ with warnings.catch_warnings():
 
 from app.api.app import create_app
 from app.settings import Settings
+from tests.waiting import wait_for  # noqa: F401  (the API tests import it from here)
 
 API = "/api/v1"
 
@@ -50,13 +50,6 @@ def auth(session_id: str) -> dict[str, str]:
     return bearer(TOKENS[session_id])
 
 
-def wait_for(predicate, timeout: float = 10.0) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return True
-        time.sleep(0.05)
-    return False
 
 
 def field_of(response) -> list:

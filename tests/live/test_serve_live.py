@@ -17,6 +17,8 @@ import httpx
 import numpy as np
 import pytest
 
+from tests.waiting import wait_for
+
 pytestmark = pytest.mark.xdist_group("live-server")  # one server for the module, on one worker
 
 CHROMIUM = "/usr/bin/chromium"
@@ -26,13 +28,6 @@ CHROMIUM_FLAGS = ["--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader"
                   "--no-first-run", "--disable-component-update", "--disable-sync"]
 
 
-def _eventually(predicate, timeout: float = 10.0) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return True
-        time.sleep(0.1)
-    return False
 
 
 def _free_port() -> int:
@@ -124,13 +119,13 @@ def test_the_viewer_shows_the_arena_and_robots_in_chromium(server):
             # the panel's controls act on the session, as the API sees it
             api = f"{base}/api/v1/sessions/{sid}"
             page.get_by_role("button", name="Pause").click(timeout=10_000)
-            assert _eventually(lambda: httpx.get(api).json()["status"] == "paused")
+            assert wait_for(lambda: httpx.get(api).json()["status"] == "paused")
             box = page.get_by_label("p_leave")
             box.fill("0.5")
             box.press("Enter")
-            assert _eventually(lambda: httpx.get(api).json()["params"]["p_leave"] == 0.5)
+            assert wait_for(lambda: httpx.get(api).json()["params"]["p_leave"] == 0.5)
             page.get_by_role("button", name="Resume").click(timeout=10_000)
-            assert _eventually(lambda: httpx.get(api).json()["status"] == "running")
+            assert wait_for(lambda: httpx.get(api).json()["status"] == "running")
         finally:
             browser.close()
     img = np.asarray(Image.open(shot).convert("RGB")).astype(int)

@@ -11,13 +11,13 @@ import signal
 import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
 import httpx
 
 from app.sweeps.task import RunTask, run_task
+from tests import waiting
 
 DASK = str(Path(sys.executable).with_name("dask"))
 
@@ -36,12 +36,8 @@ def free_port() -> int:
 
 
 def wait_for(predicate, timeout: float = 30.0, every: float = 0.1) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return True
-        time.sleep(every)
-    return False
+    """tests.waiting.wait_for with the sweeps' longer default (runs take seconds)."""
+    return waiting.wait_for(predicate, timeout, every)
 
 
 def serve(data_dir, port: int, viewer_port: int | None = None) -> subprocess.Popen:

@@ -17,6 +17,7 @@ from app.settings import Settings
 from app.ui.clients import link_token
 from app.ui.viewer import SessionViewer, ViewerHub
 from tests.ui.viser_client import ViserClient
+from tests.waiting import wait_for
 
 ADMIN = "admin-token-of-this-test-0123"
 # every control that changes the session (lab-two-rooms: random walk, a barrier "door")
@@ -196,13 +197,6 @@ def _camera() -> bytes:
     return msgspec.msgpack.encode(m.as_serializable_dict())
 
 
-def _wait(predicate, timeout: float = 10.0) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return True
-        time.sleep(0.05)
-    return False
 
 
 def test_the_link_token_reaches_the_viewer_through_the_relay_as_a_cookie(relay):
@@ -216,14 +210,14 @@ def test_the_link_token_reaches_the_viewer_through_the_relay_as_a_cookie(relay):
     assert "HttpOnly" in cookie and "SameSite=strict" in cookie
     with client.websocket_connect(f"/viewer/{session.id}", subprotocols=["viser-v1.1.1"]) as ws:
         ws.send_bytes(_camera())
-        assert _wait(lambda: len(viewer.clients.controls) == 1)  # the cookie's token, forwarded upstream
-    assert _wait(lambda: not viewer.clients.controls and not viewer.clients._clients)  # it left
+        assert wait_for(lambda: len(viewer.clients.controls) == 1)  # the cookie's token, forwarded upstream
+    assert wait_for(lambda: not viewer.clients.controls and not viewer.clients._clients)  # it left
     forget = client.get(f"/viewer/{session.id}/?token=")
     assert forget.status_code == 200 and 'swarmlab_token=""' in forget.headers["set-cookie"]
     assert TOKEN_COOKIE not in client.cookies
     with client.websocket_connect(f"/viewer/{session.id}", subprotocols=["viser-v1.1.1"]) as ws:
         ws.send_bytes(_camera())
-        assert _wait(lambda: len(viewer.clients._clients) == 1)
+        assert wait_for(lambda: len(viewer.clients._clients) == 1)
         assert viewer.clients.controls == {}  # watching now
 
 

@@ -7,7 +7,6 @@ and can send GUI updates and scene clicks, forged or not."""
 from __future__ import annotations
 
 import threading
-import time
 from typing import Any
 
 import msgspec
@@ -15,6 +14,8 @@ import viser
 import websockets.sync.client
 import zstandard
 from viser import _messages as vm
+
+from tests.waiting import wait_for
 
 
 class ViserClient:
@@ -76,12 +77,7 @@ class ViserClient:
         return found[0]
 
     def wait_for(self, predicate: Any, timeout: float = 10.0) -> bool:
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            if predicate():
-                return True
-            time.sleep(0.05)
-        return False
+        return wait_for(predicate, timeout)
 
     # -- what the client does ---------------------------------------------
     def update(self, uuid: str, value: Any) -> None:
