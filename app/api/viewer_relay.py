@@ -80,7 +80,6 @@ REFUSED = {401: "This session's viewer needs its link with the token (<code>?tok
 
 def viewer_router(hub: Hub, manager: SessionManager) -> APIRouter:
     router = APIRouter(include_in_schema=False)
-    client = httpx.AsyncClient(timeout=10.0)
 
     @router.get("/viewer/")
     async def lobby() -> Response:
@@ -103,7 +102,10 @@ def viewer_router(hub: Hub, manager: SessionManager) -> APIRouter:
         refused = _refusal(manager, session_id, token)
         if refused is not None:
             return HTMLResponse(_page(f"<p>{REFUSED[refused]}</p>"), status_code=refused)
-        r = await client.get(f"http://127.0.0.1:{port}/{path}")
+        # a client per page request: a pooled one keeps connections bound to the event loop that opened
+        # them, and a second loop (the viewer port's server, a test client) would reuse a dead one
+        async with httpx.AsyncClient(timeout=10.0) as client:
+            r = await client.get(f"http://127.0.0.1:{port}/{path}")
         keep = {k: v for k, v in r.headers.items() if k.lower() in ("content-type", "cache-control", "etag")}
         answer = Response(r.content, status_code=r.status_code, headers=keep)
         if linked:

@@ -197,8 +197,6 @@ def _camera() -> bytes:
     return msgspec.msgpack.encode(m.as_serializable_dict())
 
 
-
-
 def test_the_link_token_reaches_the_viewer_through_the_relay_as_a_cookie(relay):
     session, hub, client = relay(public_read=True)
     viewer = hub.viewer(session.id)
