@@ -6,8 +6,6 @@ the token that may delete it. Built-in ids are never shadowed."""
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import threading
 import time
 from pathlib import Path
@@ -17,6 +15,7 @@ from app.live.access import new_token, require_stored, token_digest
 from app.live.errors import Conflict, Forbidden, Invalid, NotFound, TooLarge, TooMany
 from app.presets import Preset, PresetError, builtin_ids, custom_ids, is_slug, merged, parse_preset
 from app.settings import Settings
+from app.sim.atomic import write_text_atomic
 
 
 def custom_dir(settings: Settings) -> Path:
@@ -73,16 +72,7 @@ class CustomPresets:
                 raise TooMany(f"the limit max_custom_presets={self.settings.max_custom_presets} is reached; "
                               "delete one first")
             self.dir.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(dir=self.dir, prefix=f".{preset_id}.", suffix=".tmp")
-            try:
-                with os.fdopen(fd, "w") as f:
-                    json.dump(record, f)
-                    f.flush()
-                    os.fsync(f.fileno())
-                os.replace(tmp, self.dir / f"{preset_id}.json")  # readers see the whole file or none
-            except BaseException:
-                Path(tmp).unlink(missing_ok=True)
-                raise
+            write_text_atomic(self.dir / f"{preset_id}.json", json.dumps(record))  # whole file or none
         return preset, token
 
     def delete(self, preset_id: str, token: str | None) -> None:

@@ -7,7 +7,6 @@ The screenshot is kept in ``test-artifacts/viewer.png``.
 from __future__ import annotations
 
 import os
-import socket
 import subprocess
 import sys
 import time
@@ -17,28 +16,17 @@ import httpx
 import numpy as np
 import pytest
 
+from tests.live.browser import ARTIFACTS, CHROMIUM, CHROMIUM_FLAGS, free_port
 from tests.waiting import wait_for
 
 pytestmark = pytest.mark.xdist_group("live-server")  # one server for the module, on one worker
 
-CHROMIUM = "/usr/bin/chromium"
 ADMIN = "live-test-admin-token-0123456789"  # the teacher's token: the viewer link with it controls any session
-ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts"
-CHROMIUM_FLAGS = ["--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader", "--disable-background-networking",
-                  "--no-first-run", "--disable-component-update", "--disable-sync"]
-
-
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    api_port, viewer_port = _free_port(), _free_port()
+    api_port, viewer_port = free_port(), free_port()
     env = {**os.environ, "SWARMLAB_MAX_SESSIONS": "4", "SWARMLAB_ADMIN_TOKEN": ADMIN,
            "SWARMLAB_DATA_DIR": str(tmp_path_factory.mktemp("data"))}  # its own store and custom presets
     proc = subprocess.Popen(

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import os
 import re
-import socket
 import subprocess
 import sys
 import threading
@@ -18,28 +17,20 @@ from pathlib import Path
 import httpx
 import pytest
 
+from tests.live.browser import ARTIFACTS, CHROMIUM, CHROMIUM_FLAGS, free_port
+
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("viewer-live")]
-
-CHROMIUM = "/usr/bin/chromium"
-ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts"
-CHROMIUM_FLAGS = ["--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader", "--disable-background-networking",
-                  "--no-first-run", "--disable-component-update", "--disable-sync"]
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 @pytest.fixture(scope="module")
-def served():
+def served(tmp_path_factory):
     """The server and the two links it printed for its first session."""
-    api_port, viewer_port = _free_port(), _free_port()
+    api_port, viewer_port = free_port(), free_port()
     proc = subprocess.Popen(
         [sys.executable, "-m", "app.cli", "serve", "--api-port", str(api_port), "--viewer-port", str(viewer_port),
          "--preset", "lab-two-rooms", "--speed", "5"],
-        env={**os.environ, "SWARMLAB_FRAME_RATE": "10"},  # fewer renders: software WebGL shares two cores
+        env={**os.environ, "SWARMLAB_FRAME_RATE": "10",  # fewer renders: software WebGL shares two cores
+             "SWARMLAB_DATA_DIR": str(tmp_path_factory.mktemp("data"))},  # its own store, not ./data
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines: list[str] = []
 
