@@ -22,6 +22,7 @@ from fastapi.responses import RedirectResponse, Response
 
 from app.api.app import create_app
 from app.api.viewer_relay import viewer_router
+from app.live.access import control_link
 from app.live.manager import SessionManager
 from app.settings import Settings
 from app.ui.viewer import ViewerHub
@@ -91,7 +92,7 @@ def serve(settings: Settings, preset: str | None, speed: float | str | None = No
             print(f"Swarm Lab viewer: {base}/viewer/{also}", flush=True)
         else:  # the person who started it controls the first session; the class watches
             print(f"Swarm Lab viewer: {base}/viewer/{first.id}/   (watch link, for the class){also}", flush=True)
-            print(f"  control link:   {base}/viewer/{first.id}/?token={first.token}   (yours: it can change the "
+            print(f"  control link:   {base}{control_link(first.id, first.token)}   (yours: it can change the "
                   f"session)", flush=True)
 
     async def run_all() -> None:

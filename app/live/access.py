@@ -22,6 +22,12 @@ def new_token() -> str:
     return secrets.token_urlsafe(TOKEN_BYTES)
 
 
+def control_link(session_id: str, token: str) -> str:
+    """The viewer link that gives a browser control: the create answer's ``control_url``, what
+    ``swarmlab serve`` prints and the panel shows."""
+    return f"/viewer/{session_id}/?token={token}"
+
+
 def may_control(session_token: str, given: str | None, admin_token: str | None) -> bool:
     """True when ``given`` is the session's token or the admin token (compared in constant time)."""
     if not given:

@@ -20,6 +20,7 @@ from urllib.parse import parse_qs, urlsplit
 
 import viser
 
+from app.live.access import control_link
 from app.live.manager import SessionManager
 from app.live.session import Session
 from app.ui.controls import ControlSet
@@ -42,10 +43,6 @@ def link_token(server: viser.ViserServer, client_id: int) -> str | None:
         return None
     values = parse_qs(urlsplit(connection.request.path).query).get("token")
     return values[0] if values else None
-
-
-def control_link(session: Session) -> str:
-    return f"/viewer/{session.id}/?token={session.token}"
 
 
 class Clients:
@@ -125,7 +122,7 @@ class Clients:
         s = self.session
         line = client.gui.add_markdown(
             f"**You control this session.** Control link (share it only with who may change the session): "
-            f"[{control_link(s)}]({control_link(s)}) · watch link for the class: "
+            f"[{control_link(s.id, s.token)}]({control_link(s.id, s.token)}) · watch link for the class: "
             f"[/viewer/{s.id}/](/viewer/{s.id}/)", order=ORDER_ACCESS)
         self._access[client.client_id] = [line]
         self._build_controls(client)
@@ -144,8 +141,9 @@ class Clients:
             cs = self.controls.get(client.client_id)
             if cs is not None:
                 cs.show_created(made)
+        link = control_link(new.id, new.token)
         client.add_notification(title=f"Session {new.id} created",
-                                body=f"Open it with control: {control_link(new)} (the link is in Sessions)",
+                                body=f"Open it with control: {link} (the link is in Sessions)",
                                 color="green", with_close_button=True, auto_close_seconds=None)
 
     # -- keeping the control sets with the session ------------------------

@@ -16,6 +16,7 @@ from typing import Any
 
 import viser
 
+from app.live.access import control_link
 from app.live.errors import LabError
 from app.live.manager import SessionManager
 from app.live.session import RunSpec, Session
@@ -157,7 +158,7 @@ class ControlSet:
 
     def show_created(self, created: list[Session]) -> None:
         """The sessions this browser made here, with their control links (only this browser sees them)."""
-        lines = [f"- [{s.id}](/viewer/{s.id}/?token={s.token}) · {s.spec.preset.id}" for s in created]
+        lines = [f"- [{s.id}]({control_link(s.id, s.token)}) · {s.spec.preset.id}" for s in created]
         self._created_md.content = ("Yours, with control:\n\n" + "\n".join(lines)) if lines else ""
 
     # -- keeping up with the session --------------------------------------

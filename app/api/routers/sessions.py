@@ -33,6 +33,7 @@ from app.api.schemas import (
     SpeedRequest,
     StepRequest,
 )
+from app.live.access import control_link
 from app.live.errors import Invalid
 from app.live.session import RunSpec, Session
 
@@ -58,7 +59,7 @@ def create_session(body: SessionCreate, manager: Manager) -> dict[str, Any]:
     session = manager.create(body.preset, seed=body.seed, params=body.params, robots=body.robots,
                              speed=body.speed, running=body.running)
     return {**public(session), "token": session.token,
-            "control_url": f"/viewer/{session.id}/?token={session.token}"}
+            "control_url": control_link(session.id, session.token)}
 
 
 @router.get("", response_model=list[SessionPublic], responses={401: READ_ERRORS[401]}, openapi_extra=OPTIONAL_AUTH)
